@@ -194,6 +194,15 @@ PARAMS: tuple[ParamDef, ...] = (
              "", "GUI: calibrate onboard sensors"),
     ParamDef("MAG_OFS_Z", 0.0, -1.0, 1.0, "G", "magnetometer hard-iron offset, body z (subtracted from the raw field)",
              "", "GUI: calibrate onboard sensors"),
+    # ---- limits on what a ground station may command (autopilot.services.validate refuses beyond them)
+    ParamDef("NAV_ALT_MAX", 120.0, 2.0, 1000.0, "m",
+             "altitude ceiling above home for commanded targets (takeoff, reposition, mission items, offboard)",
+             "", ""),
+    ParamDef("NAV_DIST_MAX", 1000.0, 10.0, 100000.0, "m",
+             "largest horizontal distance from home of a commanded target; also bounds radii", "", ""),
+    ParamDef("NAV_SPD_LIM", 27 * _FT, 0.2, 30.0, "m/s",
+             "fastest speed a ground station may command (DO_REPOSITION, DO_CHANGE_SPEED, offboard velocity)",
+             "27 ft/s (POS_V_MAX)", "App. MAG"),
 )
 
 BY_NAME: dict[str, ParamDef] = {p.name: p for p in PARAMS}

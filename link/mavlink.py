@@ -1,9 +1,14 @@
-"""pymavlink set up the one way minirotor uses it: MAVLink 2, the ``development`` dialect.
+"""pymavlink set up the one way minirotor uses it: MAVLink 2, the project's ``minirotor`` dialect.
 
-``development`` is ``common`` plus the messages QGroundControl takes mode names
-from (AVAILABLE_MODES, CURRENT_MODE, AVAILABLE_MODES_MONITOR).  Import the
-dialect from here so that every process agrees on it; ``MAVLINK20`` must be set
-before pymavlink is first imported.
+``minirotor`` (link/dialects/minirotor.xml) is pymavlink's ``development``
+dialect (``common`` plus the messages QGroundControl takes mode names from:
+AVAILABLE_MODES, CURRENT_MODE, AVAILABLE_MODES_MONITOR) plus what pymavlink
+2.4.x lacks: PROTOCOL_VERSION (300), which QGroundControl 5 asks for before it
+keeps a link on MAVLink 2.  The module is generated with pymavlink's mavgen
+(``python -m link.dialects.generate``) and checked in.  Import the dialect from
+here so that every process agrees on it; ``MAVLINK20`` must be set before
+pymavlink is first imported.  ``mavutil`` connections (gcs_tools, tests) use
+it too: :data:`mavutil.mavlink` is pointed at it.
 """
 from __future__ import annotations
 
@@ -13,11 +18,14 @@ os.environ["MAVLINK20"] = "1"
 os.environ.setdefault("MAVLINK_DIALECT", "development")
 
 from pymavlink import mavutil  # noqa: E402
-from pymavlink.dialects.v20 import development as mavlink  # noqa: E402
 
-mavutil.set_dialect("development")
+from link.dialects import minirotor as mavlink  # noqa: E402
 
-DIALECT = "development"
+mavutil.set_dialect("development")     # the base it extends; then the extended module replaces it
+mavutil.mavlink = mavlink
+mavutil.current_dialect = "minirotor"
+
+DIALECT = "minirotor"
 
 
 def new_codec(system_id: int, component_id: int) -> "mavlink.MAVLink":

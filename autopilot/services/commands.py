@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from link.mavlink import mavlink
 
-from . import modes
+from . import modes, validate
 from .base import INFO, WARNING, Peer, statustexts
 from .vehicle_port import Calibration, Result, VehiclePort, VehicleSnapshot
 
@@ -78,6 +78,11 @@ def _is(v: float, target: float) -> bool:
     return not math.isnan(v) and round(v) == target
 
 
+def protocol_version_msg():
+    """PROTOCOL_VERSION (the project dialect): MAVLink 2 in use, 1 and 2 understood."""
+    return mavlink.MAVLink_protocol_version_message(200, 100, 200, [0] * 8, [0] * 8)
+
+
 def autopilot_version_msg(system_id: int):
     uid = 0x4D52_0000_0000_0000 | system_id
     return mavlink.MAVLink_autopilot_version_message(
@@ -111,6 +116,7 @@ class CommandService:
         self.snapshot = snapshot or VehicleSnapshot
         self.build = build
         self.counts: dict[int, int] = {}
+        self.refused = 0                            # commands refused by the validation layer
         self.in_progress: dict[int, Peer] = {}     # command -> who waits for its final COMMAND_ACK
         self._handlers: dict[int, Callable] = {
             C.MAV_CMD_COMPONENT_ARM_DISARM: self._arm,
@@ -129,6 +135,7 @@ class CommandService:
             C.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._reboot,
             C.MAV_CMD_REQUEST_MESSAGE: self._request_message,
             C.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: self._capabilities,
+            C.MAV_CMD_REQUEST_PROTOCOL_VERSION: lambda c, p, t: ((ACCEPTED, None), [protocol_version_msg()]),
             C.MAV_CMD_SET_MESSAGE_INTERVAL: self._set_interval,
             C.MAV_CMD_GET_MESSAGE_INTERVAL: self._get_interval,
             C.MAV_CMD_GET_HOME_POSITION: self._get_home,
@@ -148,6 +155,10 @@ class CommandService:
         handler = self._handlers.get(cmd.command)
         if handler is None:
             return self._ack(peer, cmd.command, (UNSUPPORTED, None), [])
+        refusal = validate.check_command(cmd, validate.Limits.of(self.params, self.snapshot()))
+        if refusal is not None:
+            self.refused += 1
+            return self._ack(peer, cmd.command, (DENIED, refusal.text), [])
         try:
             result, extra = handler(cmd, peer, t_us)
         except Exception as exc:  # a vehicle bug is a FAILED ack, never a silent drop
@@ -351,6 +362,10 @@ class CommandService:
         msg_id = int(c.p1)
         if msg_id == C.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             return (ACCEPTED, None), [autopilot_version_msg(self.system_id)]
+        if msg_id == C.MAVLINK_MSG_ID_PROTOCOL_VERSION:
+            return (ACCEPTED, None), [protocol_version_msg()]
+        if msg_id == C.MAVLINK_MSG_ID_MESSAGE_INTERVAL:      # param2: the message whose interval is asked
+            return self._interval_of(c.p2, peer)
         if self.build is None:
             return (UNSUPPORTED, None), []
         msgs = self.build(msg_id, c.p2, self.snapshot())
@@ -379,8 +394,12 @@ class CommandService:
         return (ACCEPTED, None), []
 
     def _get_interval(self, c: Command, peer, t_us):
-        if self.streams is None or math.isnan(c.p1):
-            return (DENIED, None), []
-        iv = self.streams.interval_us(peer.link_id, int(c.p1))
+        return self._interval_of(c.p1, peer)
+
+    def _interval_of(self, msg_id: float, peer: Peer):
+        """MESSAGE_INTERVAL for ``msg_id`` on the asker's link (-1 = not sent, 0 = not available)."""
+        if self.streams is None or math.isnan(msg_id) or msg_id < 0:
+            return (DENIED, "message interval: no message id"), []
+        iv = self.streams.interval_us(peer.link_id, int(msg_id))
         wire = 0 if iv < 0 else (-1 if iv == 0 else iv)
-        return (ACCEPTED, None), [mavlink.MAVLink_message_interval_message(int(c.p1), wire)]
+        return (ACCEPTED, None), [mavlink.MAVLink_message_interval_message(int(msg_id), wire)]

@@ -5,19 +5,22 @@
 * FILE_TRANSFER_PROTOCOL gets a NAK (FileNotFound for open/list, UnknownCommand
   otherwise) so MAVProxy falls back to the parameter protocol at once.
 * MANUAL_CONTROL, RC_CHANNELS_OVERRIDE and SET_POSITION_TARGET_LOCAL_NED /
-  _GLOBAL_INT are decoded into frozen dataclasses (:mod:`vehicle_port`) and
-  handed to the vehicle port; they have no reply.
+  _GLOBAL_INT are checked by :mod:`validate`, decoded into frozen dataclasses
+  (:mod:`vehicle_port`) and handed to the vehicle port; they have no reply.
+  A refused one is dropped with a STATUSTEXT naming the field (at most one per
+  message type and second, since setpoints stream).
 * :class:`GcsTracker` keeps when each link last saw a ground-station
   HEARTBEAT, for the vehicle's GCS-loss failsafe (in the time passed in).
 """
 from __future__ import annotations
 
 import math
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 
 from link.mavlink import mavlink
 
-from .base import Peer
+from . import validate
+from .base import WARNING, Peer, statustexts
 from .vehicle_port import ManualControl, PositionTarget, RcOverride, VehiclePort
 
 FTP_OPCODE_NAK = 129
@@ -116,9 +119,22 @@ class MiscService:
     MESSAGES = ("TIMESYNC", "PING", "FILE_TRANSFER_PROTOCOL", "MANUAL_CONTROL", "RC_CHANNELS_OVERRIDE",
                 "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT", "HEARTBEAT")
 
-    def __init__(self, port: VehiclePort):
+    TEXT_EVERY_US = 1_000_000
+
+    def __init__(self, port: VehiclePort, limits: Callable[[], validate.Limits] | None = None):
         self.port = port
         self.gcs = GcsTracker()
+        self.limits = limits or validate.Limits
+        self.refused = 0
+        self._last_text_us: dict[str, int] = {}
+
+    def _refuse(self, t: str, refusal: validate.Refusal, peer: Peer, t_us: int) -> list:
+        self.refused += 1
+        last = self._last_text_us.get(t)
+        if last is not None and 0 <= t_us - last < self.TEXT_EVERY_US:
+            return []
+        self._last_text_us[t] = t_us
+        return [(peer, m) for m in statustexts(f"refused {refusal.text}", WARNING)]
 
     def handle(self, msg, peer: Peer, t_us: int) -> list:
         t = msg.get_type()
@@ -132,6 +148,8 @@ class MiscService:
             return [(peer, r)] if r is not None else []
         elif t == "FILE_TRANSFER_PROTOCOL":
             return [(peer, ftp_nak(msg, peer))]
+        elif t in validate.MESSAGES and (r := validate.check_message(msg, self.limits())) is not None:
+            return self._refuse(t, r, peer, t_us)
         elif t == "MANUAL_CONTROL":
             self.port.manual_control(manual_control(msg, t_us, peer.system_id))
         elif t == "RC_CHANNELS_OVERRIDE":

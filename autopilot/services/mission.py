@@ -41,11 +41,10 @@ from pathlib import Path
 
 from link.mavlink import mavlink
 
-from . import persist
-from .base import ALL, WARNING, Peer, statustext
-from .mission_items import (DO_CHANGE_SPEED, DO_JUMP, FRAME_MISSION, FRAME_NORMALISE, HERE_ALLOWED,
-                            NAV_LOITER_TIME, NAV_WAYPOINT, POSITION_COMMANDS, SUPPORTED_COMMANDS,
-                            MissionItem)
+from . import persist, validate
+from .base import ALL, WARNING, Peer, statustext, statustexts
+from .mission_items import (DO_JUMP, FRAME_MISSION, FRAME_NORMALISE, HERE_ALLOWED, POSITION_COMMANDS,
+                            SUPPORTED_COMMANDS, MissionItem)
 
 log = logging.getLogger(__name__)
 
@@ -55,8 +54,6 @@ R = mavlink  # MAV_MISSION_* result codes live on the dialect module
 
 # MISSION_STATE (MISSION_CURRENT.mission_state)
 STATE_NO_MISSION, STATE_NOT_STARTED, STATE_ACTIVE, STATE_PAUSED, STATE_COMPLETE = 1, 2, 3, 4, 5
-
-ALT_MIN_M, ALT_MAX_M = -1000.0, 20000.0
 
 
 @dataclass
@@ -79,40 +76,29 @@ class _Download:
     requested: bool = False
 
 
-def check_item(item: MissionItem, count: int | None = None) -> int:
+def check_item(item: MissionItem, count: int | None = None, limits: validate.Limits | None = None) -> int:
     """The MAV_MISSION_* result for one item (ACCEPTED if good).  ``count`` enables DO_JUMP target checks."""
+    return check_item_reason(item, count, limits)[0]
+
+
+def check_item_reason(item: MissionItem, count: int | None = None,
+                      limits: validate.Limits | None = None) -> tuple[int, str | None]:
+    """``(MAV_MISSION result, reason)``: the command and frame here, every number in :mod:`validate`."""
     if item.command not in SUPPORTED_COMMANDS:
-        return R.MAV_MISSION_UNSUPPORTED
+        return R.MAV_MISSION_UNSUPPORTED, f"item {item.seq}: command {item.command} not supported"
     if item.command in POSITION_COMMANDS:
         if item.frame not in FRAME_NORMALISE:
-            return R.MAV_MISSION_UNSUPPORTED_FRAME
-        if not math.isnan(item.lat_deg) and not -90.0 <= item.lat_deg <= 90.0:
-            return R.MAV_MISSION_INVALID_PARAM5_X
-        if not math.isnan(item.lon_deg) and not -180.0 <= item.lon_deg <= 180.0:
-            return R.MAV_MISSION_INVALID_PARAM6_Y
-        if math.isnan(item.lat_deg) != math.isnan(item.lon_deg):
-            return R.MAV_MISSION_INVALID_PARAM5_X
+            return R.MAV_MISSION_UNSUPPORTED_FRAME, f"item {item.seq}: frame {item.frame} not supported"
         if math.isnan(item.lat_deg) and item.command not in HERE_ALLOWED:
-            return R.MAV_MISSION_INVALID_PARAM5_X
-        if not math.isnan(item.alt_m) and not ALT_MIN_M <= item.alt_m <= ALT_MAX_M:
-            return R.MAV_MISSION_INVALID_PARAM7
-        if math.isinf(item.param4):
-            return R.MAV_MISSION_INVALID_PARAM4
-    if item.command in (NAV_WAYPOINT, NAV_LOITER_TIME):
-        if not math.isnan(item.param1) and not 0.0 <= item.param1 < 86400.0:
-            return R.MAV_MISSION_INVALID_PARAM1
-    if item.command == NAV_WAYPOINT and not math.isnan(item.param2) and not 0.0 <= item.param2 < 1e4:
-        return R.MAV_MISSION_INVALID_PARAM2
-    if item.command == DO_CHANGE_SPEED:
-        if not math.isnan(item.param2) and not (item.param2 == -1.0 or 0.0 < item.param2 < 100.0):
-            return R.MAV_MISSION_INVALID_PARAM2
+            return R.MAV_MISSION_INVALID_PARAM5_X, f"item {item.seq}: x/y (position) missing"
+    result, reason = validate.check_mission_item(item, limits)
+    if result != R.MAV_MISSION_ACCEPTED:
+        return result, reason
     if item.command == DO_JUMP:
-        p1, p2 = item.param1, item.param2
-        if math.isnan(p1) or p1 != int(p1) or p1 < 0 or p1 == item.seq or (count is not None and p1 >= count):
-            return R.MAV_MISSION_INVALID_PARAM1
-        if not math.isnan(p2) and (p2 != int(p2) or p2 < -1):
-            return R.MAV_MISSION_INVALID_PARAM2
-    return R.MAV_MISSION_ACCEPTED
+        p1 = item.param1
+        if p1 == item.seq or (count is not None and p1 >= count):
+            return R.MAV_MISSION_INVALID_PARAM1, f"item {item.seq} DO_JUMP: param1 (target) {p1:g} not in the mission"
+    return R.MAV_MISSION_ACCEPTED, None
 
 
 INT32_MAX = 2**31 - 1
@@ -175,8 +161,10 @@ class MissionService:
                 "MISSION_CLEAR_ALL")
 
     def __init__(self, path: str | os.PathLike | None = None, max_items: int = 500,
-                 retry_us: int = 500_000, max_retries: int = 6):
+                 retry_us: int = 500_000, max_retries: int = 6,
+                 limits: Callable[[], validate.Limits] | None = None):
         self.path = Path(path) if path is not None else None
+        self.limits = limits or validate.Limits
         self.max_items = max_items
         self.retry_us = retry_us
         self.max_retries = max_retries
@@ -371,11 +359,11 @@ class MissionService:
             # timer covers a real loss; asking again here would double every later request
             return []
         item = item_from_msg(msg)
-        result = check_item(item, up.count)
+        result, reason = check_item_reason(item, up.count, self.limits())
         if result != R.MAV_MISSION_ACCEPTED:
             self._upload = None
-            return [self._ack(peer, result),
-                    (peer, statustext(f"mission item {msg.seq} rejected ({_result_name(result)})", WARNING))]
+            return [self._ack(peer, result)] + [
+                (peer, m) for m in statustexts(f"mission {reason} ({_result_name(result)})", WARNING)]
         up.items.append(item)
         up.retries = 0
         if len(up.items) < up.count:

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from link.mavlink import mavlink, new_codec, parse_datagram
 
-from . import modes, telemetry
+from . import modes, telemetry, validate
 from .base import ALL, INFO, WARNING, Outgoing, Peer, statustext, statustexts, targets_us
 from .commands import CommandService
 from .misc import MiscService
@@ -84,13 +84,14 @@ class GroundServices:
         self.params = params
         self.param_service = ParamService(params)
         self.mission = MissionService(wd / MISSION_FILE if wd is not None else None,
-                                      retry_us=mission_retry_us, max_retries=mission_max_retries)
+                                      retry_us=mission_retry_us, max_retries=mission_max_retries,
+                                      limits=self.limits)
         self.streams = telemetry.StreamScheduler(stream_hz)
         self.snapshot = VehicleSnapshot()
         self.commands = CommandService(port, system_id, params=params, mission=self.mission,
                                        streams=self.streams, snapshot=lambda: self.snapshot,
                                        build=self._build_requested)
-        self.misc = MiscService(port)
+        self.misc = MiscService(port, limits=self.limits)
         if named_values is None or callable(named_values):
             self._nvf_filter = named_values
         else:
@@ -256,7 +257,11 @@ class GroundServices:
         if msg_id in telemetry.BY_ID:
             msgs = self._build_stream(msg_id, s)
             return msgs or None
-        return []    # PROTOCOL_VERSION (not in the dialect), COMPONENT_METADATA, GIMBAL_...: UNSUPPORTED
+        return []    # COMPONENT_METADATA, GIMBAL_...: UNSUPPORTED
+
+    def limits(self) -> validate.Limits:
+        """What the validation layer checks against now: the parameters and the latest home."""
+        return validate.Limits.of(self.params, self.snapshot)
 
     # -- events from the vehicle ------------------------------------------------------------------------
     def _param_changed(self, name: str, value: float) -> None:

@@ -90,9 +90,10 @@ def test_reposition_home_speed(net, gs, gcs, vehicle):
     calls = run(gcs, vehicle, M.MAV_CMD_DO_REPOSITION, 3.0, 0, 0, NAN, NAN, NAN, NAN)
     assert calls == [("reposition", 34.7201, -86.6401, None, None, 3.0, False)]      # NaN: here, keep alt/yaw
     assert run(gcs, vehicle, M.MAV_CMD_DO_SET_HOME, 1) == [("set_home", None, None, None)]
-    assert run(gcs, vehicle, M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 34.0, -86.0, 180.0) == \
-        [("set_home", 34.0, -86.0, 180.0)]
+    assert run(gcs, vehicle, M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 34.725, -86.645, 180.0) == \
+        [("set_home", 34.725, -86.645, 180.0)]
     run(gcs, vehicle, M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 95.0, -86.0, 180.0, expect=D)
+    run(gcs, vehicle, M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 34.0, -86.0, 180.0, expect=D)    # 96 km > NAV_DIST_MAX
     assert run(gcs, vehicle, M.MAV_CMD_DO_CHANGE_SPEED, 1, 4.5, -1) == [("change_speed", 4.5, True)]
     assert run(gcs, vehicle, M.MAV_CMD_DO_CHANGE_SPEED, 0, -1, -1) == [("change_speed", None, False)]
     run(gcs, vehicle, M.MAV_CMD_DO_CHANGE_SPEED, 2, 1.0, expect=U)
@@ -123,7 +124,16 @@ def test_request_message_and_capabilities(net, gs, gcs, vehicle):
     run(gcs, vehicle, M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1)
     assert len(gcs.take("AUTOPILOT_VERSION")) == 1
     # QGroundControl's connect sequence: each answered at once
-    for msg_id in (300, 397, 395, 280):       # PROTOCOL_VERSION, COMPONENT_METADATA, _INFORMATION, GIMBAL_...
+    run(gcs, vehicle, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_PROTOCOL_VERSION)   # the project dialect's
+    pv = gcs.take("PROTOCOL_VERSION")
+    assert [(m.version, m.min_version, m.max_version) for m in pv] == [(200, 100, 200)]
+    run(gcs, vehicle, M.MAV_CMD_REQUEST_PROTOCOL_VERSION, 1)
+    assert [(m.version, m.min_version, m.max_version) for m in gcs.take("PROTOCOL_VERSION")] == [(200, 100, 200)]
+    run(gcs, vehicle, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE)
+    mi = gcs.take("MESSAGE_INTERVAL")
+    assert len(mi) == 1 and mi[0].message_id == M.MAVLINK_MSG_ID_ATTITUDE and mi[0].interval_us > 0
+    run(gcs, vehicle, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_MESSAGE_INTERVAL, NAN, expect=D)
+    for msg_id in (397, 395, 280):            # COMPONENT_METADATA, _INFORMATION, GIMBAL_...
         run(gcs, vehicle, M.MAV_CMD_REQUEST_MESSAGE, msg_id, expect=U)
     run(gcs, vehicle, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AVAILABLE_MODES, 0)
     am = gcs.take("AVAILABLE_MODES")

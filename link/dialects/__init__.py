@@ -1,0 +1,1 @@
+"""minirotor's own MAVLink dialect (``minirotor.xml``, generated into ``minirotor.py`` by ``generate.py``)."""

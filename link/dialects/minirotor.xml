@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<mavlink>
+  <!-- minirotor's dialect: the pymavlink "development" dialect (common + AVAILABLE_MODES ...) plus the
+       messages pymavlink 2.4.x lacks.  Generated into minirotor.py by `python -m link.dialects.generate`. -->
+  <include>development.xml</include>
+  <version>3</version>
+  <dialect>0</dialect>
+  <messages>
+    <!-- upstream mavlink/message_definitions/v1.0/standard.xml (id 300); the same fields, so the same CRC_EXTRA -->
+    <message id="300" name="PROTOCOL_VERSION">
+      <description>Version and capability of protocol version. This message can be requested with MAV_CMD_REQUEST_MESSAGE and is used as part of the handshaking to establish which MAVLink version should be used on the network. Every node should respond to a request for PROTOCOL_VERSION to enable the handshaking. Library implementers should consider adding this into the default decoding state machine to allow the protocol core to respond directly.</description>
+      <field type="uint16_t" name="version">Currently active MAVLink version number * 100: v1.0 is 100, v2.0 is 200, etc.</field>
+      <field type="uint16_t" name="min_version">Minimum MAVLink version supported</field>
+      <field type="uint16_t" name="max_version">Maximum MAVLink version supported (set to the same value as version by default)</field>
+      <field type="uint8_t[8]" name="spec_version_hash">The first 8 bytes (not characters printed in hex!) of the git hash.</field>
+      <field type="uint8_t[8]" name="library_version_hash">The first 8 bytes (not characters printed in hex!) of the git hash.</field>
+    </message>
+  </messages>
+</mavlink>
