@@ -90,8 +90,8 @@ def test_reposition_home_speed(net, gs, gcs, vehicle):
     calls = run(gcs, vehicle, M.MAV_CMD_DO_REPOSITION, 3.0, 0, 0, NAN, NAN, NAN, NAN)
     assert calls == [("reposition", 34.7201, -86.6401, None, None, 3.0, False)]      # NaN: here, keep alt/yaw
     assert run(gcs, vehicle, M.MAV_CMD_DO_SET_HOME, 1) == [("set_home", None, None, None)]
-    assert run(gcs, vehicle, M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 34.725, -86.645, 180.0) == \
-        [("set_home", 34.725, -86.645, 180.0)]
+    assert run(gcs, vehicle, M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 34.71875, -86.640625, 180.0) == \
+        [("set_home", 34.71875, -86.640625, 180.0)]
     run(gcs, vehicle, M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 95.0, -86.0, 180.0, expect=D)
     run(gcs, vehicle, M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 34.0, -86.0, 180.0, expect=D)    # 96 km > NAV_DIST_MAX
     assert run(gcs, vehicle, M.MAV_CMD_DO_CHANGE_SPEED, 1, 4.5, -1) == [("change_speed", 4.5, True)]
