@@ -118,6 +118,10 @@ def _hdg_cdeg(yaw_rad: float) -> int:
 
 
 def global_position_int(s: VehicleSnapshot):
+    """GLOBAL_POSITION_INT, or None before the first fix (PX4 sends none until its global position is valid:
+    a ground station would draw 0, 0 off the coast of Africa)."""
+    if not (math.isfinite(s.lat_deg) and math.isfinite(s.lon_deg)):
+        return None
     vn, ve, vd = s.vel_ned_m_s
     return mavlink.MAVLink_global_position_int_message(
         boot_ms(s), _e7(s.lat_deg), _e7(s.lon_deg), _i(s.alt_amsl_m * 1000, -2**31, 2**31 - 1),
@@ -126,6 +130,9 @@ def global_position_int(s: VehicleSnapshot):
 
 
 def local_position_ned(s: VehicleSnapshot):
+    """LOCAL_POSITION_NED (from home), or None while there is no home: before the first fix it would be 0, 0."""
+    if s.home_lat_deg is None:
+        return None
     return mavlink.MAVLink_local_position_ned_message(boot_ms(s), *s.pos_ned_m, *s.vel_ned_m_s)
 
 

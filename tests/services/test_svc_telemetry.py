@@ -143,3 +143,20 @@ def test_nvf_rate_follows_its_parameter(vehicle):
     assert gs.streams.interval_us("l", 251) == 500_000
     store.set("TLM_NVF_HZ", 0)
     assert gs.streams.interval_us("l", 251) == 0
+
+
+def test_no_position_before_the_first_fix(gs):
+    """Issue 9 item 7: a snapshot without a fix (the Vehicle's before its first GPS fix) sends no
+    GLOBAL_POSITION_INT, LOCAL_POSITION_NED or HOME_POSITION, so no ground station draws the vehicle at 0, 0."""
+    from autopilot.vehicle import Vehicle
+    v = Vehicle()
+    before = v.snapshot()
+    assert before.home_lat_deg is None and math.isnan(before.lat_deg)
+    gs.add_link("gcs")
+    c = count_over(gs, ["gcs"], seconds=3.0, snap=before)["gcs"]
+    assert c["GLOBAL_POSITION_INT"] == c["LOCAL_POSITION_NED"] == c["HOME_POSITION"] == 0
+    assert c["ATTITUDE"] > 0 and c["GPS_RAW_INT"] > 0          # the rest streams; GPS_RAW_INT says "no fix"
+    gps = [o.msg for o in gs.tick(10_000_000, before) if o.msg.get_type() == "GPS_RAW_INT"]
+    assert all(m.fix_type < 2 for m in gps)
+    after = Counter(o.msg.get_type() for t in range(10_010_000, 13_000_000, 10_000) for o in gs.tick(t, SNAP))
+    assert after["GLOBAL_POSITION_INT"] > 0 and after["LOCAL_POSITION_NED"] > 0 and after["HOME_POSITION"] > 0
