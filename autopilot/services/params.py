@@ -189,8 +189,17 @@ class ParamStore:
             warnings.append(f"{self.path.name}: unreadable ({exc}); using defaults")
             data = None
         if data is not None:
-            warnings += self._apply(((k, persist.as_float(v)) for k, v in data.get("params", {}).items()),
-                                    self.path.name)
+            saved = data.get("params") if isinstance(data, dict) else None
+            if not isinstance(saved, dict):
+                warnings.append(f"{self.path.name}: no parameter table; using defaults")
+                saved = {}
+            pairs = []
+            for k, v in saved.items():
+                try:
+                    pairs.append((str(k), persist.as_float(v)))
+                except (TypeError, ValueError):
+                    warnings.append(f"{self.path.name}: {str(k)[:16]}: {str(v)[:12]!r} is not a number; default kept")
+            warnings += self._apply(pairs, self.path.name)
         self.load_warnings += warnings
         return warnings
 
@@ -199,7 +208,9 @@ class ParamStore:
         for name, value in pairs:
             result, reason = self.set(name, value, save=False)
             if result is not SetResult.OK:
-                warnings.append(f"{source}: {reason}")
+                d = self.by_name.get(name)
+                kept = f"; {self._values[name]:g} kept" if d is not None else ""
+                warnings.append(f"{source}: {reason}{kept}")
         return warnings
 
     def load_defaults_parm(self, parm_path: str | os.PathLike) -> list[str]:

@@ -15,6 +15,7 @@ import pytest
 from link.mavlink import mavlink as M
 from autopilot.services.base import f32
 from autopilot.services.params import ParamStore, SetResult, decode_wire_value, parse_parm
+from autopilot.services.router import GroundServices
 
 from conftest import Net, make_defs
 
@@ -205,3 +206,27 @@ def test_the_real_parameter_table_lists(tmp_path, vehicle):
     assert [v.param_id for v in vals] == [p.name for p in PARAMS]
     for p, v in zip(PARAMS, vals):
         assert v.param_value == f32(p.default) and (not p.integer or v.param_value == int(v.param_value))
+
+
+@pytest.mark.parametrize("saved", [
+    {"params": {"ALT_KP": "inf", "HDG_KP": 1e9, "EST_TYPE": "abc", "NAV_ALT_MAX": None, "POS_KP": [1, 2]}},
+    {"params": ["ALT_KP", 1.0]},
+    ["not", "a", "table"],
+])
+def test_bad_persisted_values_refused_on_load_defaults_used(tmp_path, saved):
+    """Issue 9 item 5: a bad params.json never stops the start; each bad value is refused with a
+    STATUSTEXT and its default kept."""
+    import json
+    from autopilot.params import PARAMS
+    from autopilot.vehicle import Vehicle
+    (tmp_path / "params.json").write_text(json.dumps(saved))
+    v = Vehicle(workdir=tmp_path)                     # what `minirotor autopilot` builds first
+    for d in PARAMS:
+        assert v.params[d.name] == d.default
+    gs = GroundServices(v, system_id=1, work_dir=tmp_path, params=v.params)
+    gs.add_link("gcs")
+    texts = "".join(o.msg.text for o in gs.tick(0) if o.msg.get_type() == "STATUSTEXT")
+    assert texts and "params.json" in texts
+    if isinstance(saved, dict) and isinstance(saved["params"], dict):
+        for name in saved["params"]:
+            assert name in texts
