@@ -62,16 +62,42 @@ def _json(res: dict) -> dict:
 
 
 def load_log(path: Path) -> dict:
-    with np.load(path, allow_pickle=False) as z:
-        log = {k: z[k] for k in z.files}
+    """A sensor log of interfaces.md section 8: the required arrays checked, the optional ones where given.
+
+    Required: ``t_s`` (N,) increasing, ``gyro_b_rad_s`` / ``accel_b_m_s2`` / ``mag_b`` (N,3), ``mag_i`` (3,),
+    all finite.  Optional: ``quat_true`` (N,4) for error statistics and the error figures, ``gps_t_s`` (M,)
+    with ``gps_vel_n_m_s`` (M,3) for the aided estimators, ``rates_true`` (N,3) for Fig. 1.
+    """
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            log = {k: z[k] for k in z.files}
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"{path}: not a readable .npz ({exc})")
     need = ("t_s", "gyro_b_rad_s", "accel_b_m_s2", "mag_b", "mag_i")
     missing = [k for k in need if k not in log]
     if missing:
         raise SystemExit(f"{path}: missing arrays {missing} (interfaces.md section 8)")
-    n = len(log["t_s"])
-    for k in ("gyro_b_rad_s", "accel_b_m_s2", "mag_b"):
-        if log[k].shape != (n, 3):
-            raise SystemExit(f"{path}: {k} has shape {log[k].shape}, expected ({n}, 3)")
+    n = len(log["t_s"]) if log["t_s"].ndim == 1 else -1
+    shapes = {"t_s": (n,), "gyro_b_rad_s": (n, 3), "accel_b_m_s2": (n, 3), "mag_b": (n, 3), "mag_i": (3,),
+              "quat_true": (n, 4), "rates_true": (n, 3)}
+    if "gps_t_s" in log or "gps_vel_n_m_s" in log:
+        if not ("gps_t_s" in log and "gps_vel_n_m_s" in log):
+            raise SystemExit(f"{path}: gps_t_s and gps_vel_n_m_s go together (interfaces.md section 8)")
+        m = len(log["gps_t_s"]) if log["gps_t_s"].ndim == 1 else -1
+        shapes.update(gps_t_s=(m,), gps_vel_n_m_s=(m, 3))
+    for k, shape in shapes.items():
+        if k not in log:
+            continue
+        a = log[k]
+        if a.shape != shape or min(shape) < 0:
+            raise SystemExit(f"{path}: {k} has shape {a.shape}, expected {shape}")
+        if not np.issubdtype(a.dtype, np.number) or not np.all(np.isfinite(a)):
+            raise SystemExit(f"{path}: {k} must hold finite numbers")
+        log[k] = a.astype(float)
+    if n < 2 or not np.all(np.diff(log["t_s"]) > 0):
+        raise SystemExit(f"{path}: t_s must hold at least 2 strictly increasing times")
+    if not np.linalg.norm(log["mag_i"]) > 0:
+        raise SystemExit(f"{path}: mag_i must not be zero")
     if "quat_true" in log:
         from autopilot.estimation.rotations import quat_to_euler
         log["euler_true"] = quat_to_euler(log["quat_true"])
@@ -94,7 +120,7 @@ def main(argv=None, prog: str = "minirotor study") -> int:
         (out / "results.json").write_text(json.dumps({"input": str(args.input), "rate_hz": rate,
                                                       "estimators": _json(res)}, indent=2))
         print(_table(res, f"{args.input} ({len(t)} samples, {rate:.1f} Hz)"))
-        if "quat_true" in log and not args.no_figures:
+        if not args.no_figures:
             from .figures import write_figures
             write_figures(log, res, out)
         print(f"wrote {out / 'estimates.npz'} and {out / 'results.json'}")

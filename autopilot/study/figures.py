@@ -37,30 +37,36 @@ def write_figures(log: dict, res: dict, out: Path, thrust: tuple | None = None) 
     plt = _plt()
     from autopilot.estimation.rotations import dcm_to_euler, quat_to_dcm
     t = np.asarray(log["t_s"])
-    eu_t = np.degrees(np.asarray(log["euler_true"]))
+    truth = "euler_true" in log                  # optional in a log (interfaces.md section 8)
+    eu_t = np.degrees(np.asarray(log["euler_true"])) if truth else None
     files = []
 
     def euler_of(name):
         return np.degrees(dcm_to_euler(quat_to_dcm(res[name]["quat"])))
 
-    # Fig. 1: true orientation and angular velocities
-    fig, axs = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for i, lab in enumerate(AXES):
-        axs[0].plot(t, eu_t[:, i], lw=0.9, label=lab)
-    axs[0].set_ylabel("Euler angles (deg)")
-    axs[0].set_title("Fig. 1. True orientation and angular velocities")
-    axs[0].legend(fontsize=8)
-    for i, lab in enumerate(("p", "q", "r")):
-        axs[1].plot(t, np.degrees(log["rates_true"][:, i]), lw=0.9, label=lab)
-    axs[1].set_ylabel("body rates (deg/s)")
-    axs[1].set_xlabel("time (s)")
-    axs[1].legend(fontsize=8)
-    for a in axs:
-        a.grid(True, alpha=0.3)
-    fig.tight_layout()
-    files.append("fig01_truth.png")
-    fig.savefig(out / files[-1], dpi=110)
-    plt.close(fig)
+    # Fig. 1: true orientation and angular velocities (only with truth; the rates panel only with rates_true)
+    if truth:
+        rates = "rates_true" in log
+        fig, axs = plt.subplots(2 if rates else 1, 1, figsize=(8, 6 if rates else 3.5), sharex=True,
+                                squeeze=False)
+        axs = axs[:, 0]
+        for i, lab in enumerate(AXES):
+            axs[0].plot(t, eu_t[:, i], lw=0.9, label=lab)
+        axs[0].set_ylabel("Euler angles (deg)")
+        axs[0].set_title("Fig. 1. True orientation" + (" and angular velocities" if rates else ""))
+        axs[0].legend(fontsize=8)
+        if rates:
+            for i, lab in enumerate(("p", "q", "r")):
+                axs[1].plot(t, np.degrees(log["rates_true"][:, i]), lw=0.9, label=lab)
+            axs[1].set_ylabel("body rates (deg/s)")
+            axs[1].legend(fontsize=8)
+        axs[-1].set_xlabel("time (s)")
+        for a in axs:
+            a.grid(True, alpha=0.3)
+        fig.tight_layout()
+        files.append("fig01_truth.png")
+        fig.savefig(out / files[-1], dpi=110)
+        plt.close(fig)
 
     # Fig. 2: measurements including noise
     fig, axs = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
@@ -94,9 +100,11 @@ def write_figures(log: dict, res: dict, out: Path, thrust: tuple | None = None) 
         (11, "mekf", "MEKF (beyond the report) Euler angle errors", "fig11_mekf_errors.png", True),
     ]
     for num, name, title, fname, is_err in specs:
-        if name not in res:
+        if name not in res or (is_err and not truth):
             continue
-        if is_err:
+        if not truth:
+            _euler_plot(plt, t, [(name, euler_of(name), "r-")], f"Fig. {num}. {title}", "(deg)", out / fname)
+        elif is_err:
             e = euler_errors_deg(res[name]["quat"], log["euler_true"])
             _euler_plot(plt, t, [(name, e, "-")], f"Fig. {num}. {title}", "error (deg)", out / fname)
         else:
