@@ -23,8 +23,6 @@ import pytest
 
 from tests.control.closed_loop import fly, fly_vehicle, takeoff
 
-pytest.importorskip("plant.model")
-pytest.importorskip("autopilot.estimation")
 
 
 def _check(f, h95_max, v_max):

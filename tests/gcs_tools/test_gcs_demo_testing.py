@@ -62,7 +62,6 @@ def test_stop_ends_the_whole_family_by_pid():
 
 
 def test_sitl_start_failure_is_reported_with_its_output():
-    pytest.importorskip("link.sitl")
     with pytest.raises(NoVehicle, match="exited during start-up") as e:
         with testing.sitl(speedup=10, extra_args=["--no-such-option"], start_timeout_s=20):
             pass
@@ -97,7 +96,6 @@ def test_demo_cli_help_and_errors(capsys, tmp_path):
 
 
 def test_sitl_yields_a_connected_vehicle_and_ends_every_process():
-    pytest.importorskip("link.sitl")
     with testing.sitl(speedup=10, start_timeout_s=30) as v:
         pids = [p.pid for p in v.processes.procs]
         family = [pid for p in pids for pid, _ in testing.descendants(p)]
