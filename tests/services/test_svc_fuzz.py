@@ -19,8 +19,8 @@ the vehicle is stepped for 0.1 s of sensor samples.  Asserted for every message:
    layer) changes no vehicle state: mode, targets, home, armed, parameters,
    mission, offboard and stick inputs.
 
-Size: ``FUZZ_EXAMPLES`` examples per message kind (default 8: 88 examples,
-about 175 messages, each followed by 12 sensor samples), derandomized so a CI
+Size: ``FUZZ_EXAMPLES`` examples per message kind (default 8: 96 examples,
+about 190 messages, each followed by 12 sensor samples), derandomized so a CI
 run is reproducible; runtime a few tens of seconds on a loaded 2-core machine.
 """
 from __future__ import annotations
@@ -42,7 +42,7 @@ from autopilot.params import PARAMS
 from autopilot.services import validate
 from autopilot.services.router import GroundServices
 
-EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "8"))    # per message kind (11 kinds)
+EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "8"))    # per message kind (12 kinds)
 settings.register_profile("services-fuzz", max_examples=EXAMPLES, deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
                           database=None)
@@ -72,6 +72,7 @@ class World:
         w.gs.mission.subscribe(w.v.set_mission)
         w.gs.mission.subscribe_current(w.v.set_mission_current)
         w.codec = new_codec(255, 190)
+        w.gs.tick(w.t_us, w.v.snapshot())              # the services learn home and position, as in flight
         return w
 
     def step(self, n: int) -> list:
@@ -161,16 +162,32 @@ manual = st.builds(lambda x, y, z, r, b: M.MAVLink_manual_control_message(1, x, 
                    st.integers(0, 65535))
 rc = st.builds(lambda ch: M.MAVLink_rc_channels_override_message(1, 1, *ch),
                st.lists(st.integers(0, 65535), min_size=18, max_size=18))
-# near-valid: the live failures' shape (a reposition / waypoint near home, MAVLink frames) with hostile numbers
-reposition = st.builds(lambda fr, p, x, y, z: M.MAVLink_command_int_message(1, 1, fr, M.MAV_CMD_DO_REPOSITION, 0, 0,
-                                                                            *p, x, y, z),
-                       st.sampled_from(FRAMES[:4]), st.lists(f32, min_size=4, max_size=4), lat7, lon7, f32)
-waypoint = st.builds(lambda c, p, x, y, z: M.MAVLink_mission_item_int_message(1, 1, 0, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                                                                              c, 0, 1, *p, x, y, z, 0),
-                     st.sampled_from(sorted(validate.MISSION_ITEMS)), st.lists(f32, min_size=4, max_size=4),
-                     lat7, lon7, f32)
-KINDS = {"COMMAND_LONG": command_long, "COMMAND_INT": st.one_of(command_int, reposition), "SET_MODE": set_mode,
-         "PARAM_SET": param_set, "MISSION_ITEM_INT": st.tuples(st.just("upload"), st.one_of(item_int, waypoint)),
+HOSTILE = [math.inf, -math.inf, math.nan, 1e30, -1e30, 3.4e38, -3.4e38, 1e6, -1e6]
+
+
+def one_bad(n: int):
+    """``n`` plausible values (small, or NaN) with one of them hostile: the shape of the live failures."""
+    ok = st.one_of(st.just(math.nan), st.floats(-20.0, 20.0, width=32))
+    return st.tuples(st.lists(ok, min_size=n, max_size=n), st.integers(0, n - 1), st.sampled_from(HOSTILE)).map(
+        lambda t: [t[2] if i == t[1] else v for i, v in enumerate(t[0])])
+
+
+near7 = st.tuples(st.integers(HOME_E7[0] - 5000, HOME_E7[0] + 5000), st.integers(HOME_E7[1] - 5000, HOME_E7[1] + 5000))
+# near-valid: a reposition / takeoff / speed change / waypoint near home, in a MAVLink frame, one number hostile
+def near_command(*cmds):
+    return st.builds(lambda c, fr, v, xy: M.MAVLink_command_int_message(1, 1, fr, c, 0, 0, *v[:4], *xy, v[4] + 10),
+                     st.sampled_from(cmds),
+                     st.sampled_from([M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT]),
+                     one_bad(5), near7)
+
+
+reposition = near_command(M.MAV_CMD_DO_REPOSITION)
+guided = near_command(M.MAV_CMD_NAV_TAKEOFF, M.MAV_CMD_DO_CHANGE_SPEED, M.MAV_CMD_NAV_LAND, M.MAV_CMD_DO_SET_HOME)
+waypoint = st.builds(lambda c, v, xy: M.MAVLink_mission_item_int_message(1, 1, 0, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                                                                         c, 0, 1, *v[:4], *xy, v[4] + 10, 0),
+                     st.sampled_from(sorted(validate.MISSION_ITEMS)), one_bad(5), near7)
+KINDS = {"COMMAND_LONG": command_long, "COMMAND_INT": st.one_of(command_int, guided), "DO_REPOSITION": reposition, "SET_MODE": set_mode,
+         "PARAM_SET": param_set, "MISSION_ITEM_INT": st.tuples(st.just("upload"), st.one_of(item_int, waypoint, waypoint)),
          "MISSION_ITEM": st.tuples(st.just("upload"), item_float), "MISSION_SET_CURRENT": set_current,
          "SET_POSITION_TARGET_LOCAL_NED": pt_local, "SET_POSITION_TARGET_GLOBAL_INT": pt_global,
          "MANUAL_CONTROL": manual, "RC_CHANNELS_OVERRIDE": rc}
@@ -221,3 +238,43 @@ def test_hostile_messages_never_crash_never_reach_the_actuators_refusals_change_
         if w.gs.commands.refused > validated:                   # the validation layer's refusal names the field
             assert any(r.get_type() == "STATUSTEXT" for r in replies), (m, replies)
         finite_output(w.step(STEPS_AFTER))
+
+
+def _live(cmd, p=(math.nan,) * 4, dz=10.0, dlat7=0, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, z=None):
+    return ("cmd", cmd, frame, p, dlat7, dz if z is None else z)
+
+
+LIVE_FAILURES = {
+    "reposition yaw +inf": _live(M.MAV_CMD_DO_REPOSITION, (-1.0, 1.0, 0.0, math.inf)),
+    "reposition alt +inf": _live(M.MAV_CMD_DO_REPOSITION, z=math.inf),
+    "reposition alt -inf": _live(M.MAV_CMD_DO_REPOSITION, z=-math.inf),
+    "reposition speed +inf": _live(M.MAV_CMD_DO_REPOSITION, (math.inf, 1.0, 0.0, math.nan)),
+    "reposition 2000 km": _live(M.MAV_CMD_DO_REPOSITION, dlat7=180_000_000),
+    "takeoff alt +inf (airborne)": _live(M.MAV_CMD_NAV_TAKEOFF, z=math.inf),
+    "change speed +inf": _live(M.MAV_CMD_DO_CHANGE_SPEED, (1.0, math.inf, -1.0, 0.0)),
+    "waypoint pass radius +inf": ("item", M.MAV_CMD_NAV_WAYPOINT, (0.0, 1.0, math.inf, math.nan)),
+    "loiter radius +inf": ("item", M.MAV_CMD_NAV_LOITER_UNLIM, (0.0, 0.0, math.inf, math.nan)),
+}
+
+
+@pytest.mark.parametrize("name", sorted(LIVE_FAILURES))
+def test_issue_9_live_failures_into_the_hovering_vehicle(hover, name):
+    """Each hostile command and item of issue 9, in flight: refused, nothing changes, the loops fly on."""
+    w = hover.copy_with_services()
+    kind, cmd, *rest = LIVE_FAILURES[name]
+    before = state(w)
+    alt0 = w.v.alt_m
+    if kind == "cmd":
+        frame, p, dlat7, z = rest
+        replies = w.send(M.MAVLink_command_int_message(1, 1, frame, cmd, 0, 0, *p, HOME_E7[0] + dlat7, HOME_E7[1], z))
+        acks = [r for r in replies if r.get_type() == "COMMAND_ACK"]
+        assert [a.result for a in acks] == [M.MAV_RESULT_DENIED]
+    else:
+        w.send(M.MAVLink_mission_count_message(1, 1, 1, 0))
+        replies = w.send(M.MAVLink_mission_item_int_message(1, 1, 0, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1,
+                                                            *rest[0], HOME_E7[0], HOME_E7[1], 10.0, 0))
+        assert [r.type for r in replies if r.get_type() == "MISSION_ACK"] == [M.MAV_MISSION_INVALID_PARAM3]
+    assert any(r.get_type() == "STATUSTEXT" for r in replies)
+    assert state(w) == before
+    finite_output(w.step(120 * 3))
+    assert w.v.guidance.mode.name == "AUTO_LOITER" and abs(w.v.alt_m - alt0) < 1.0
