@@ -166,10 +166,9 @@ HOSTILE = [math.inf, -math.inf, math.nan, 1e30, -1e30, 3.4e38, -3.4e38, 1e6, -1e
 
 
 def one_bad(n: int):
-    """``n`` plausible values (small, or NaN) with one of them hostile: the shape of the live failures."""
+    """``n`` values, each plausible (small, or NaN) or hostile, about half and half: the live failures' shape."""
     ok = st.one_of(st.just(math.nan), st.floats(-20.0, 20.0, width=32))
-    return st.tuples(st.lists(ok, min_size=n, max_size=n), st.integers(0, n - 1), st.sampled_from(HOSTILE)).map(
-        lambda t: [t[2] if i == t[1] else v for i, v in enumerate(t[0])])
+    return st.lists(st.one_of(ok, st.sampled_from(HOSTILE)), min_size=n, max_size=n)
 
 
 near7 = st.tuples(st.integers(HOME_E7[0] - 5000, HOME_E7[0] + 5000), st.integers(HOME_E7[1] - 5000, HOME_E7[1] + 5000))
