@@ -180,10 +180,9 @@ COMMANDS: dict[int, Spec] = {
     C.MAV_CMD_NAV_TAKEOFF: Spec("NAV_TAKEOFF", {
         "p1": Num("param1 (pitch)", -90.0, 90.0), "p4": YAW_DEG, "x": _lat(), "y": _lon(), "z": ALT},
         Place(near_home=False)),
-    C.MAV_CMD_NAV_LAND: Spec("NAV_LAND", {
+    C.MAV_CMD_NAV_LAND: Spec("NAV_LAND", {      # lands where it is: x/y/z are not read, only range-checked
         "p1": Num("param1 (abort alt)", -ALT_BELOW_HOME_M, hi_param="NAV_ALT_MAX"),
-        "p2": _opt("param2 (land mode)", 0, 2), "p4": YAW_DEG, "x": _lat(), "y": _lon(), "z": ALT},
-        Place(ceiling=False)),
+        "p2": _opt("param2 (land mode)", 0, 2), "p4": YAW_DEG, "x": _lat(), "y": _lon(), "z": ALT}),
     C.MAV_CMD_NAV_RETURN_TO_LAUNCH: Spec("NAV_RETURN_TO_LAUNCH"),
     C.MAV_CMD_MISSION_START: Spec("MISSION_START", {
         "p1": _opt("param1 (first item)", 0, U16), "p2": _opt("param2 (last item)", -1, U16)}),

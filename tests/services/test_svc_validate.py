@@ -185,3 +185,14 @@ def test_every_handled_command_has_a_spec():
     from autopilot.services.mission_items import SUPPORTED_COMMANDS
     assert SUPPORTED_COMMANDS <= set(validate.MISSION_ITEMS)
     assert set(validate.limit_params()) <= {p.name for p in PARAMS}
+
+
+def test_land_with_zero_position_accepted(world):
+    """MAVProxy's `land` sends COMMAND_LONG NAV_LAND with param5-7 = 0: the vehicle lands where it is, so 0, 0 is
+    not a target 9700 km away (a live run found this)."""
+    net, c, v, _ = world
+    v.calls.clear()
+    c.command_long(M.MAV_CMD_NAV_LAND)
+    assert c.ack(M.MAV_CMD_NAV_LAND).result == M.MAV_RESULT_ACCEPTED and v.calls == [("land",)]
+    c.command_long(M.MAV_CMD_NAV_LAND, 0, 0, 0, INF)
+    assert c.ack(M.MAV_CMD_NAV_LAND).result == M.MAV_RESULT_DENIED and "param4 (yaw)" in texts(c)
