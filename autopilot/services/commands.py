@@ -1,9 +1,11 @@
 """Command microservice: COMMAND_LONG / COMMAND_INT dispatch, one COMMAND_ACK to the sender for every command.
 
 https://mavlink.io/en/services/command.html.  Unknown commands get
-MAV_RESULT_UNSUPPORTED; NaN means "not set, use the default" in every field
-(interfaces.md 4).  A result other than ACCEPTED / IN_PROGRESS comes with a
-STATUSTEXT carrying the vehicle's reason.  The SET_MODE message is handled
+MAV_RESULT_UNSUPPORTED.  Every handled command's numbers are checked first by
+:mod:`validate` (NaN only where it means "not set, use the default",
+interfaces.md 4; ranges and the NAV_* limits): a refusal is DENIED with a
+STATUSTEXT naming the field, and the vehicle never sees the command.  A result
+other than ACCEPTED / IN_PROGRESS comes with a STATUSTEXT carrying the reason.  The SET_MODE message is handled
 here too and answered with COMMAND_ACK ``command = 11`` (as ArduPilot does).
 
 Position conventions
