@@ -80,7 +80,7 @@ def read_tlog(path: str | Path, target_system: int | None = None) -> FlightLog:
     if not p.is_file():
         raise FormatError(f"no such tlog: {p}")
     try:
-        mlog = mavutil.mavlink_connection(str(p), dialect="development", notimestamps=False)
+        mlog = mavutil.mavlink_connection(str(p), notimestamps=False)
     except Exception as e:
         raise FormatError(f"cannot open tlog {p}: {e}") from None
     types = ["ATTITUDE", "GLOBAL_POSITION_INT", "SIM_STATE", "HOME_POSITION", "NAMED_VALUE_FLOAT",

@@ -99,10 +99,9 @@ class Vehicle(Operations, TelemetryView):
         try:
             if url.startswith("tcp:"):
                 conn = mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component,
-                                                  dialect="development", autoreconnect=False, retries=0)
+                                                  autoreconnect=False, retries=0)
             else:
-                conn = mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component,
-                                                  dialect="development")
+                conn = mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component)
         except (OSError, ValueError, TypeError) as e:
             raise NoVehicle(f"cannot open {url}: {getattr(e, 'strerror', None) or e}") from None
         except Exception as e:  # pymavlink raises bare Exceptions for bad URLs

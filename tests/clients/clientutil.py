@@ -173,8 +173,7 @@ class RawGcs:
 
     def __init__(self, url: str, system_id: int = 250, component_id: int = 190):
         from link.mavlink import mavutil
-        self.conn = mavutil.mavlink_connection(url, source_system=system_id, source_component=component_id,
-                                               dialect="development")
+        self.conn = mavutil.mavlink_connection(url, source_system=system_id, source_component=component_id)
         self.conn.mav.robust_parsing = True
         self.mav = self.conn.mav
         from link.mavlink import mavlink

@@ -85,7 +85,7 @@ def test_mavproxy_params_mission_arm_and_mission_start(tmp_path):
         assert mp.proc.poll() is not None
     # MAVProxy's own tlog has the FTP exchange: our NAK (opcode 129) to its first request
     tlog = next((tmp_path / "mavproxy").rglob("mav.tlog"))
-    log = mavutil.mavlink_connection(str(tlog), dialect="development")
+    log = mavutil.mavlink_connection(str(tlog))
     naks = 0
     while (m := log.recv_match(type="FILE_TRANSFER_PROTOCOL")) is not None:
         if m.get_srcSystem() == 1 and m.payload[3] == 129:

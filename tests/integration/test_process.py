@@ -23,6 +23,10 @@ def test_identity_and_default_streams():
         assert hb.get_srcComponent() == 1
         assert hb.get_msgbuf()[0] == 0xFD                      # MAVLink 2 from the first packet
         v.wait_until(lambda v: v.sim_time_s is not None, timeout_sim_s=5, timeout_wall_s=10)
+        # before the first fix there is no position at all (issue 9 item 7), then it streams
+        v.wait_until(lambda v: v.latest("HOME_POSITION") is not None, timeout_sim_s=30, timeout_wall_s=60)
+        gpi = v.latest("GLOBAL_POSITION_INT")
+        assert gpi is None or (gpi.lat, gpi.lon) != (0, 0)
         t0 = v.sim_time_s
         before = v.message_counts
         v.wait_sim_s(4.0, timeout_wall_s=30)

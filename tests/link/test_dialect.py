@@ -25,3 +25,15 @@ def test_everything_in_development_is_still_there_and_mavutil_uses_it():
     for mid, cls in development.mavlink_map.items():
         assert M.mavlink_map[mid].crc_extra == cls.crc_extra
     assert mavutil.mavlink is M
+
+
+def test_no_caller_switches_mavutil_back_to_a_shipped_dialect():
+    """``mavlink_connection(dialect=...)`` calls ``mavutil.set_dialect``, which would put pymavlink's own
+    module (without PROTOCOL_VERSION) back under every later connection of the process."""
+    import pathlib
+    import re
+    root = pathlib.Path(__file__).resolve().parents[2]
+    hits = [f"{p.relative_to(root)}" for d in ("gcs_tools", "autopilot", "plant", "link", "tests", "benchmarks")
+            for p in (root / d).rglob("*.py")
+            if p.name not in ("minirotor.py", "test_dialect.py") and re.search(r"mavlink_connection\([^)]*dialect=", p.read_text())]
+    assert hits == []

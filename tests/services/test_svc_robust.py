@@ -114,7 +114,7 @@ def test_tlog_readable_by_pymavlink(tmp_path, net, gs, gcs):
         for i, o in enumerate(gs.tick(0)):
             log.write(1_700_000_000_000_000 + i, gs.encode(o))
         n = log.frames
-    mlog = mavutil.mavlink_connection(str(path), dialect="development")
+    mlog = mavutil.mavlink_connection(str(path))
     got = []
     while (m := mlog.recv_match()) is not None:
         got.append(m)
