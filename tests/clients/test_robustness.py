@@ -85,6 +85,8 @@ def test_garbage_at_every_endpoint_is_ignored_and_the_loops_keep_schedule(tmp_pa
     tcp, inp = free_tcp_port(), free_udp_port()
     wd = tmp_path / "wd"
     with sitl(speedup=4, seed=7, workdir=wd, extra_args=["--tcp", str(tcp), "--gcs", f"udpin:127.0.0.1:{inp}"]) as v:
+        # GLOBAL_POSITION_INT streams from the first fix on (issue 9 item 7): measure from there
+        v.wait_until(lambda v: v.latest("HOME_POSITION") is not None, timeout_sim_s=30, timeout_wall_s=60)
         before = rates(v, 2.0, 10)
         out_link = next(iter(v._conn.clients))   # the autopilot's udpout socket (its source address)
         targets = [("127.0.0.1", inp), out_link]
