@@ -126,6 +126,17 @@ class Guidance(MissionExecutor):
 
     # ---- mode requests (from commands) ---------------------------------------------------------
 
+    def safe_hold(self, x: NavInput, land: bool = False) -> None:
+        """After a fault: forget the mode's targets and hover where the vehicle is (AUTO.LOITER at the
+        default speed), or land there."""
+        self.leg, self.cruise_m_s, self.offboard, self.mag_spin = None, None, None, ""
+        self.hold_ne = (0.0, 0.0) if x.pos_ne_m is None else x.pos_ne_m
+        if land:
+            self.land(x)
+            return
+        self._hold_here(x)
+        self._enter(Mode.AUTO_LOITER, "hold", x.t_us)
+
     def set_mode(self, mode: Mode, x: NavInput) -> str | None:
         """Switch mode; None if accepted, else the reason."""
         if mode in (Mode.POSCTL, Mode.AUTO_LOITER, Mode.AUTO_MISSION, Mode.AUTO_RTL, Mode.OFFBOARD) \

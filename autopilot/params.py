@@ -28,6 +28,7 @@ class ParamDef:
     report: str = ""          # the report's value as printed, with its units ("125 ft"), or ""
     ref: str = ""             # where: "App. MAG", "eq. (49)", "Sec. IV.C"
     integer: bool = False     # enum / count: sent as an integer-valued REAL32
+    divides: int = 0          # > 0: the value must divide this (a loop rate: a divisor of the sensor rate)
 
     def __post_init__(self):
         if not (0 < len(self.name) <= 16):
@@ -43,10 +44,13 @@ class ParamDef:
             return f"{self.name}: {value:g} outside [{self.min:g}, {self.max:g}] {self.units}".rstrip()
         if self.integer and value != int(value):
             return f"{self.name}: {value:g} is not an integer"
+        if self.divides and (value <= 0 or self.divides % int(value) or value != int(value)):
+            return f"{self.name}: {value:g} does not divide {self.divides}"
         return None
 
 
 _FT = 0.3048   # metres per foot (link.units.FT_M), for the report's figures below
+_SENSOR_HZ = 120   # link.hil.DEFAULT_RATE_HZ: the loop rates must divide it
 
 # Estimator names, the values of EST_TYPE (interfaces.md 8 names them in lower case).
 EST_TYPES = ("TILT_COMPASS", "TRIAD", "Q_METHOD", "QUEST", "QUEST_PSEUDO", "GYRO_TILT_COMPASS", "MEKF")
@@ -85,10 +89,11 @@ PARAMS: tuple[ParamDef, ...] = (
              "0.075 s", "Sec. IV.C"),
     ParamDef("EST_ACC_TAU", 0.0, 0.0, 2.0, "s", "accelerometer prefilter time constant (0 = off)", "", ""),
     ParamDef("EST_MAG_TAU", 0.0, 0.0, 2.0, "s", "magnetometer prefilter time constant (0 = off)", "", ""),
-    # ---- loop rates (must divide the 120 Hz sensor rate; autopilot.scheduler refuses others)
-    ParamDef("CTL_POS_HZ", 4, 1, 60, "Hz", "position/velocity filter rate", "4 Hz", "Sec. VI.A", integer=True),
-    ParamDef("CTL_ATT_HZ", 12, 1, 120, "Hz", "swash plate and heading lock rate", "12 Hz", "Sec. VI.B-C",
-             integer=True),
+    # ---- loop rates (divisors of the 120 Hz sensor rate; a change applies from the next sample, everywhere)
+    ParamDef("CTL_POS_HZ", 4, 1, 60, "Hz", "position/velocity filter rate (a divisor of 120)", "4 Hz", "Sec. VI.A",
+             integer=True, divides=_SENSOR_HZ),
+    ParamDef("CTL_ATT_HZ", 12, 1, 120, "Hz", "swash plate and heading lock rate (a divisor of 120)", "12 Hz",
+             "Sec. VI.B-C", integer=True, divides=_SENSOR_HZ),
     # ---- position/velocity filter, 4 Hz (Fig. 15, appendix)
     ParamDef("POS_MAG_MAX", 125 * _FT, 1.0, 200.0, "m", "MAG distance limit (direction kept)", "125 ft",
              "App. MAG"),
@@ -164,8 +169,12 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("NAV_SPEED_MAX", 2.0, 0.2, 8.2296, "m/s",
              "approach speed: the MAG distance limit becomes NAV_SPEED_MAX*POS_KD/POS_KP", "", ""),
     # ---- failsafes
-    ParamDef("FS_PLANT_TO", 0.5, 0.05, 10.0, "s", "plant link (HIL_SENSOR) lost after", "", ""),
-    ParamDef("FS_GPS_TO", 1.5, 0.2, 30.0, "s", "GPS lost after (then hold attitude and altitude, land)", "", ""),
+    ParamDef("FS_PLANT_TO", 1.0, 0.05, 10.0, "s",
+             "plant link lost after this long without HIL_SENSOR, wall time (simulated time stands still then): "
+             "outputs held, HEARTBEATs on the wall clock; a plant that comes back lands", "", ""),
+    ParamDef("FS_GPS_TO", 1.5, 0.2, 30.0, "s",
+             "GPS lost after this long without a 3D fix (then hold attitude and altitude, land; pre-arm fails)",
+             "", ""),
     ParamDef("FS_GCS_TO", 5.0, 0.5, 120.0, "s", "ground-station heartbeat lost after", "", ""),
     ParamDef("FS_GCS_HOVER", 10.0, 0.0, 600.0, "s", "GCS lost: hover this long, then RTL", "", ""),
     ParamDef("FS_GCS_ACT", 1, 0, 2, "", "GCS lost: 0 ignore, 1 hover then RTL, 2 land", "", "", integer=True),
@@ -194,6 +203,11 @@ PARAMS: tuple[ParamDef, ...] = (
              "", "GUI: calibrate onboard sensors"),
     ParamDef("MAG_OFS_Z", 0.0, -1.0, 1.0, "G", "magnetometer hard-iron offset, body z (subtracted from the raw field)",
              "", "GUI: calibrate onboard sensors"),
+    # ---- board level trim (PREFLIGHT_CALIBRATION param5 = 2), taken off the attitude the controller flies
+    ParamDef("AHRS_TRIM_X", 0.0, -0.1745, 0.1745, "rad", "level trim, roll: the estimated roll standing level",
+             "", ""),
+    ParamDef("AHRS_TRIM_Y", 0.0, -0.1745, 0.1745, "rad", "level trim, pitch: the estimated pitch standing level",
+             "", ""),
 )
 
 BY_NAME: dict[str, ParamDef] = {p.name: p for p in PARAMS}

@@ -26,7 +26,7 @@ from link import hil
 from link.mavlink import new_codec, parse_datagram
 from link.sitl import add_common_options, add_link_options, ports
 
-PLANT_TIMEOUT_S = 1.0          # wall seconds without samples before the plant link counts as lost
+PLANT_RESTARTED_EXIT = 3       # exit status when the plant restarted under the autopilot
 HOUSEKEEPING_S = 0.05
 MAX_STREAM_HZ = 60             # the services' tick runs at most this often in simulated time
 GCS_WALL_MIN_S = 3.0           # a GCS also has to be silent this long in wall time to count as lost
@@ -93,6 +93,7 @@ class Autopilot:
             for link in t.links():
                 self._add_link(link)
         self.running = True
+        self.exit_code = 0
         self.t_us = 0
         self.next_tick_us = 0
         self.tick_us = max(1, int(1e6 / min(args.rate, MAX_STREAM_HZ)))
@@ -148,9 +149,6 @@ class Autopilot:
         for m in msgs:
             kind = m.get_type()
             if kind == "HIL_SENSOR":
-                if m.time_usec + 500_000 < self.plant.last_t_us:
-                    self.plant.restart()
-                    self.vehicle.plant_restarted()
                 sample = hil.decode_sensor(m)
                 if self._first_sample_wall is None:
                     self._first_sample_wall, self._first_sample_us = now_wall, sample.t_us
@@ -197,9 +195,22 @@ class Autopilot:
 
     # ---- the loop ------------------------------------------------------------------------------
 
+    def plant_restarted(self, now_wall: float) -> None:
+        """A new plant on the port (its clock went back): the estimator, INS, alignment, calibrations,
+        scheduler and failsafes all hang on the old clock, so stop with a clear message and status 3
+        rather than fly a new helicopter with them (``minirotor sitl`` then stops the plant too)."""
+        old, new = self.plant.restarted
+        text = (f"plant restarted (its clock went back from {old / 1e6:.3f} s to {new / 1e6:.3f} s): "
+                "the autopilot stops; start it again")
+        self.send(self.services.statustext(text, 2), now_wall)      # MAV_SEVERITY_CRITICAL
+        self.flush()
+        print(f"autopilot: {text}", file=sys.stderr, flush=True)
+        self.exit_code, self.running = PLANT_RESTARTED_EXIT, False
+
     def housekeeping(self, now_wall: float) -> None:
         self.plant.announce(now_wall)
-        alive = self.plant.last_rx_wall is not None and now_wall - self.plant.last_rx_wall < PLANT_TIMEOUT_S
+        alive = (self.plant.last_rx_wall is not None
+                 and now_wall - self.plant.last_rx_wall < self.vehicle.p["FS_PLANT_TO"])
         if alive != self.plant_alive:
             self.plant_alive = alive
             self.vehicle.on_plant_link(alive)
@@ -248,6 +259,9 @@ class Autopilot:
                 now = time.monotonic()
                 if key.data is None:
                     self.on_plant(self.plant.receive(now), now)
+                    if self.plant.restarted:
+                        self.plant_restarted(now)
+                        break
                 else:
                     self.on_gcs(key.data, key.fileobj, now)
             self.flush()
@@ -256,7 +270,7 @@ class Autopilot:
                 last_house = now
                 self.housekeeping(now)
                 self.flush()
-        return 0
+        return self.exit_code
 
     def close_sockets(self) -> None:
         for t in self.transports:

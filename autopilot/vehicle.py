@@ -17,14 +17,14 @@ from pathlib import Path
 
 from autopilot import estimation
 from autopilot.estimation.inertial_nav import InertialNav, InsGains
-from autopilot.control.controller import ControlOutput, FlightController, Setpoint
+from autopilot.control.controller import ControlOutput, FlightController, Setpoint, setpoint_finite
 from autopilot.guidance import Guidance, NavInput
 from autopilot.scheduler import Scheduler, rate_table
 from autopilot.services import vehicle_port as vp
 from autopilot.services.modes import Mode
 from autopilot.services.params import ParamStore
 from autopilot.vehicle_calibration import SensorCalibration
-from autopilot.vehicle_report import GPS_LOST_US, Reporting
+from autopilot.vehicle_report import Reporting
 from link import geo, hil
 from link.mavlink import mavlink
 
@@ -33,10 +33,22 @@ ALIGN_US = 3_000_000            # initial alignment: a fast gyro-compensated til
 ALIGN_ALPHA = 0.05              # per 120 Hz sample: tau ~0.17 s, so the first noisy sample is forgotten
 BARO_CLIMB_TAU_S = 0.5
 ESTIMATOR_INVALID_US = 500_000
+EST_INVALID_RECENT_US = 2_000_000   # pre-arm: no invalid estimator sample within this long
+FAULT_REPEAT_US = 10_000_000        # a second fault in the 12 Hz path within this long: land
+FAULT_TEXT_US = 1_000_000           # at most one fault STATUSTEXT per this long (the count goes on)
 BARO_REF_SAMPLES = 60
 ACCEPTED = vp.ACCEPTED
 DENIED = mavlink.MAV_RESULT_DENIED
 TEMP_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+
+
+def _non_finite(*values) -> bool:
+    """Any given value (None = not given) that is not a finite number: the core's own check behind the
+    services' validation."""
+    try:
+        return any(v is not None and not math.isfinite(v) for v in values)
+    except TypeError:
+        return True
 
 
 def estimator_gains(est_type: int, p) -> dict:
@@ -70,8 +82,7 @@ class Vehicle(SensorCalibration, Reporting):
             ParamStore.in_work_dir(workdir) if workdir is not None else ParamStore())
         self.p = self.params.values()
         self.params.subscribe(self._param_changed)
-        self.scheduler = Scheduler(rate_table(int(self.p["CTL_POS_HZ"]), int(self.p["CTL_ATT_HZ"]), int(rate_hz)),
-                                   base_rate_hz=int(rate_hz))
+        self.scheduler = self._make_scheduler()
         self.controller = FlightController(self.p)
         self.guidance = Guidance()
         self.est_type = int(self.p["EST_TYPE"])
@@ -83,6 +94,11 @@ class Vehicle(SensorCalibration, Reporting):
         self._start_gyrocal()
         self._start_alignment()
         self.est_invalid_since: int | None = None
+        self.est_invalid_last_us: int | None = None   # the last sample the estimator flagged invalid
+        self.faults = 0                               # exceptions / non-finite values caught in the 120 Hz path
+        self._fault_us: int | None = None             # the last fault in the 12 Hz guidance path
+        self._fault_text_us: int | None = None
+        self.last_command = hil.ActuatorCommand(0, (0.0, 0.0, 0.0), 0.0, 0.0, False)
         self.sensor: hil.SensorSample | None = None
         self.gps: hil.GpsSample | None = None
         self.gps_ne: tuple[float, float] | None = None
@@ -126,8 +142,14 @@ class Vehicle(SensorCalibration, Reporting):
         return estimation.make_estimator(est_type, rate_hz=self.rate_hz, mag_ref_ned=self.mag_ref,
                                          declination_rad=self.declination, **estimator_gains(est_type, self.p))
 
+    def _make_scheduler(self) -> Scheduler:
+        return Scheduler(rate_table(int(self.p["CTL_POS_HZ"]), int(self.p["CTL_ATT_HZ"]), int(self.rate_hz)),
+                         base_rate_hz=int(self.rate_hz))
+
     def _param_changed(self, name: str, value: float) -> None:
         self.p = self.params.values()
+        if name in ("CTL_POS_HZ", "CTL_ATT_HZ"):
+            self._rates_changed()
         if name.startswith("INS_"):
             self.ins.configure(InsGains.from_params(self.p))
         if name.startswith("EST_"):
@@ -146,8 +168,30 @@ class Vehicle(SensorCalibration, Reporting):
             self.say(f"estimator {estimation.EST_TYPE(est_type).name}")
         self.estimator, self.est_type = new, est_type
 
+    def _rates_changed(self) -> None:
+        """CTL_POS_HZ / CTL_ATT_HZ: a new rate table from the next sample on; the controller, guidance
+        and the baro filter read the rates from the parameters at every run, so all change at once."""
+        try:
+            new = self._make_scheduler()
+        except ValueError as exc:          # the store checks divisors of 120 Hz; another --rate may differ
+            self.say(f"loop rates kept: {exc}", mavlink.MAV_SEVERITY_WARNING)
+            return
+        new.stats, new.stale = self.scheduler.stats | {}, self.scheduler.stale
+        self.scheduler = new
+        self.say(f"loop rates {int(self.p['CTL_POS_HZ'])} / {int(self.p['CTL_ATT_HZ'])} Hz")
+
     def say(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
         self.texts.append((severity, text))
+
+    def _fault(self, where: str, exc: BaseException | str) -> None:
+        """Count a fault caught in the 120 Hz path (SYS_STATUS errors_count3); a STATUSTEXT at most every
+        FAULT_TEXT_US so a fault on every sample cannot flood the links."""
+        self.faults += 1
+        if self._fault_text_us is None or self.t_us - self._fault_text_us >= FAULT_TEXT_US \
+                or self.t_us < self._fault_text_us:
+            self._fault_text_us = self.t_us
+            why = exc if isinstance(exc, str) else f"{type(exc).__name__}: {exc}"
+            self.say(f"fault in {where}: {why} ({self.faults} so far)"[:200], mavlink.MAV_SEVERITY_CRITICAL)
 
     def has_events(self) -> bool:
         """Something for the ground stations: STATUSTEXT, mission progress, a finished command."""
@@ -156,26 +200,46 @@ class Vehicle(SensorCalibration, Reporting):
     # ---- inputs from the plant -----------------------------------------------------------------
 
     def on_sensor(self, s: hil.SensorSample, timer=None) -> hil.ActuatorCommand:
+        """One sample in, one command out.  No exception leaves: a fault in a task is counted and the
+        task's last output stands (a fault in guidance drops to a safe hold, :meth:`_guide`)."""
         self.sensor, self.t_us = s, s.t_us
-        self._baro(s)
-        for name in self.scheduler.due(s.t_us):
+        try:
+            self._baro(s)
+            due = self.scheduler.due(s.t_us)
+        except Exception as exc:
+            self._fault("sample", exc)
+            due = ()
+        for name in due:
             t0 = timer() if timer else 0.0
-            if name == "estimator":
-                self._estimate(s)
-            elif name == "position_filter":
-                pos, vel = self._nav_pos_vel()
-                self.controller.run_4hz(s.t_us, pos, vel, self.setpoint, self.p)
-            elif name == "control":
-                self._control(s.t_us)
+            try:
+                if name == "estimator":
+                    self._estimate(s)
+                elif name == "position_filter":
+                    pos, vel = self._nav_pos_vel()
+                    self.controller.run_4hz(s.t_us, pos, vel, self.setpoint, self.p)
+                elif name == "control":
+                    self._control(s.t_us)
+            except Exception as exc:
+                self._fault(name, exc)
             if timer:
                 self.scheduler.record(name, (timer() - t0) * 1e6)
         return self.command(s.t_us)
 
     def command(self, t_us: int) -> hil.ActuatorCommand:
-        if self.output is None:
-            return hil.ActuatorCommand(t_us, (0.0, 0.0, 0.0), 0.0, 0.0, False)
+        """The servo command for the sample at ``t_us``: always finite (a non-finite output keeps the
+        last good command and counts a fault)."""
         o = self.output
-        return hil.ActuatorCommand(t_us, o.swash, o.tail, o.throttle if self.armed else 0.0, self.armed)
+        if o is None:
+            cmd = hil.ActuatorCommand(t_us, (0.0, 0.0, 0.0), 0.0, 0.0, False)
+        else:
+            cmd = hil.ActuatorCommand(t_us, o.swash, o.tail, o.throttle if self.armed else 0.0, self.armed)
+            if not all(math.isfinite(v) for v in (*cmd.swash, cmd.tail, cmd.throttle)):
+                self._fault("outputs", "non-finite servo command")
+                last = self.last_command
+                cmd = hil.ActuatorCommand(t_us, last.swash, last.tail, last.throttle if self.armed else 0.0,
+                                          self.armed)
+        self.last_command = cmd
+        return cmd
 
     def _baro(self, s: hil.SensorSample) -> None:
         alt = s.pressure_alt_m
@@ -199,17 +263,35 @@ class Vehicle(SensorCalibration, Reporting):
         if self._gyrocal is not None:
             self._gyrocal_step(s)
         g, o = s.gyro_b_rad_s, self.gyro_ofs
-        est = self.estimator.update(s.t_us, (g[0] - o[0], g[1] - o[1], g[2] - o[2]), s.accel_b_m_s2,
-                                    self._mag_corrected(s.mag_b_gauss))
-        if est.valid:
+        try:
+            est = self.estimator.update(s.t_us, (g[0] - o[0], g[1] - o[1], g[2] - o[2]), s.accel_b_m_s2,
+                                        self._mag_corrected(s.mag_b_gauss))
+        except Exception as exc:              # an estimator bug: an invalid sample (the failsafe lands)
+            self._fault("estimator", exc)
+            est = None
+        if est is not None and est.valid:
             self.estimate = est
             self.est_invalid_since = None
-        elif self.est_invalid_since is None:
-            self.est_invalid_since = s.t_us
+        else:
+            self.est_invalid_last_us = s.t_us
+            if self.est_invalid_since is None:
+                self.est_invalid_since = s.t_us
         # the INS dead-reckons on this sample (an invalid attitude: the last good NED acceleration)
-        self.ins.propagate(s.t_us, s.accel_b_m_s2, est.quat if est.valid else None)
+        self.ins.propagate(s.t_us, s.accel_b_m_s2, est.quat if est is not None and est.valid else None)
 
     def on_gps(self, g: hil.GpsSample) -> None:
+        """A GPS sample; like :meth:`on_sensor`, no exception leaves (a fault is counted)."""
+        try:
+            self._on_gps(g)
+        except Exception as exc:
+            self._fault("GPS", exc)
+
+    def _on_gps(self, g: hil.GpsSample) -> None:
+        if not all(math.isfinite(v) for v in (g.lat_deg, g.lon_deg, g.alt_m, *g.vel_n_m_s)) \
+                or not (-90.0 <= g.lat_deg <= 90.0 and -180.0 <= g.lon_deg <= 180.0):
+            if g.fix_type >= 3:
+                self._fault("GPS", "a 3D fix with a non-finite or impossible position: sample dropped")
+            return
         self.gps = g
         if g.fix_type < 3:
             return
@@ -241,14 +323,6 @@ class Vehicle(SensorCalibration, Reporting):
             self.say("plant link lost: holding last outputs", mavlink.MAV_SEVERITY_CRITICAL)
         self.plant_alive = alive
 
-    def plant_restarted(self) -> None:
-        self.say("plant restarted: disarming", mavlink.MAV_SEVERITY_WARNING)
-        self.armed = False
-        self.scheduler = Scheduler(rate_table(int(self.p["CTL_POS_HZ"]), int(self.p["CTL_ATT_HZ"]),
-                                              int(self.rate_hz)), base_rate_hz=int(self.rate_hz))
-        self.controller.reset()
-        self.baro_ref, self._baro_acc = None, []
-
     def on_gcs_link(self, lost: bool) -> None:
         """The process's verdict on the ground stations' heartbeats (FS_GCS_*)."""
         if lost and self.gcs_lost_since is None:
@@ -267,6 +341,11 @@ class Vehicle(SensorCalibration, Reporting):
 
     # ---- the 12 Hz run -------------------------------------------------------------------------
 
+    def _gps_ok(self) -> bool:
+        """A 3D fix no older than FS_GPS_TO."""
+        g = self.gps
+        return g is not None and g.fix_type >= 3 and 0 <= self.t_us - g.t_us < self.p["FS_GPS_TO"] * 1e6
+
     def _ins_ok(self) -> bool:
         return bool(self.p.get("INS_ENABLE", 1)) and self.ins.valid_at(self.t_us)
 
@@ -283,7 +362,7 @@ class Vehicle(SensorCalibration, Reporting):
 
     def _nav_input(self) -> NavInput:
         yaw = self.estimate.euler_rad[2] if self.estimate is not None else 0.0
-        gps_ok = self.gps is not None and self.gps.fix_type >= 3 and self.t_us - self.gps.t_us < GPS_LOST_US
+        gps_ok = self._gps_ok()
         pos = (self.ins.pos_ne if self._ins_ok() else self.gps_ne) if gps_ok else None
         return NavInput(t_us=self.t_us, armed=self.armed, spooled=bool(self.output and self.output.spooled),
                         pos_ne_m=pos, alt_m=self.alt_m,
@@ -304,9 +383,8 @@ class Vehicle(SensorCalibration, Reporting):
         if self.estimate is None:
             return
         x = self._nav_input()
-        self._failsafes(x)
         g = self.guidance
-        self.setpoint = g.update(x) if self.armed else Setpoint(armed=False)
+        self.setpoint = self._guide(x)
         for ev in g.events:
             if ev.kind == "text":
                 self.say(ev.text, ev.severity)
@@ -318,7 +396,35 @@ class Vehicle(SensorCalibration, Reporting):
                 self.armed = False
                 self.say("disarmed: " + ev.text)
         g.events.clear()
-        self.output = self.controller.run_12hz(t_us, self.estimate, self.alt_m, self.setpoint, self.p)
+        self.output = self.controller.run_12hz(t_us, self.flown_attitude(), self.alt_m, self.setpoint, self.p)
+
+    def _guide(self, x: NavInput) -> Setpoint:
+        """Failsafes and the mode's setpoint.  A fault (an exception, a non-finite setpoint) drops to a safe
+        hold: hover where the vehicle is; a second fault within FAULT_REPEAT_US, or one while landing, lands;
+        if landing itself fails, a level descent at LAND_SPEED without guidance."""
+        g = self.guidance
+        try:
+            self._failsafes(x)
+            sp = g.update(x) if self.armed else Setpoint(armed=False)
+            if setpoint_finite(sp):
+                return sp
+            fault = "non-finite setpoint"
+        except Exception as exc:
+            fault = f"{type(exc).__name__}: {exc}"
+        repeated = self._fault_us is not None and 0 <= x.t_us - self._fault_us < FAULT_REPEAT_US
+        self._fault_us = x.t_us
+        landing = repeated or g.mode == Mode.AUTO_LAND
+        self._fault(f"{g.mode.name}", fault + ("; landing" if landing else "; holding position"))
+        if self.armed:
+            try:
+                g.safe_hold(x, land=landing)
+                sp = g.update(x)
+                if setpoint_finite(sp):
+                    return sp
+            except Exception as exc:
+                self._fault("safe hold", exc)
+        return (Setpoint.altitude_hold(0.0, 0.0, 0.0, -self.p["LAND_SPEED"]) if self.armed
+                else Setpoint(armed=False))
 
     def _failsafes(self, x: NavInput) -> None:
         g = self.guidance
@@ -336,15 +442,25 @@ class Vehicle(SensorCalibration, Reporting):
         """None when armable, else the reason (also the SYS_STATUS pre-arm bit)."""
         if not self.plant_alive and self.sensor is None:
             return "no plant link"
+        if self._gyrocal is not None:
+            return "gyro calibration running"
+        if self.gyrocal_failed:
+            return f"gyro calibration failed ({self.gyrocal_failed}): calibrate again standing still"
         if self.estimate is None or not self.estimate.valid:
             return "estimator not valid"
+        if self.est_invalid_last_us is not None and self.t_us - self.est_invalid_last_us < EST_INVALID_RECENT_US:
+            return f"estimator flagged invalid samples in the last {EST_INVALID_RECENT_US / 1e6:g} s"
         if self.align_until_us != 0:
             return "estimator aligning"
-        if self.gps is None or self.gps.fix_type < 3 or self.origin is None:
+        if self.gps is None or self.gps.fix_type < 3:
             return "GPS no 3D fix"
+        if not self._gps_ok():
+            return "GPS lost"
+        if self.origin is None or not all(math.isfinite(v) for v in self.origin):
+            return "no home position"
         if self.baro_ref is None:
             return "baro not ready"
-        roll, pitch, _ = self.estimate.euler_rad
+        roll, pitch, _ = self.flown_attitude().euler_rad
         if abs(roll) > MAX_TILT_ARM_RAD or abs(pitch) > MAX_TILT_ARM_RAD:
             return "tilted"
         return None
@@ -381,6 +497,8 @@ class Vehicle(SensorCalibration, Reporting):
         return self._guided(self.guidance.set_mode(mode, self._nav_input()))
 
     def takeoff(self, alt_amsl_m: float | None) -> vp.Result:
+        if _non_finite(alt_amsl_m):
+            return DENIED, "takeoff denied: non-finite altitude"
         alt_rel = None
         if alt_amsl_m is not None and self.origin is not None:
             alt_rel = alt_amsl_m - self.origin[2]
@@ -400,6 +518,8 @@ class Vehicle(SensorCalibration, Reporting):
     def reposition(self, lat_deg, lon_deg, alt_amsl_m, yaw_rad, speed_m_s, hold_mode) -> vp.Result:
         if self.origin is None:
             return DENIED, "reposition denied: no home"
+        if _non_finite(lat_deg, lon_deg, alt_amsl_m, yaw_rad, speed_m_s):
+            return DENIED, "reposition denied: a non-finite value"
         ne = self.guidance.to_ne(lat_deg, lon_deg)
         alt = None if alt_amsl_m is None else alt_amsl_m - self.origin[2]
         return self._guided(self.guidance.reposition(ne, alt, yaw_rad, speed_m_s, self._nav_input()))
@@ -411,16 +531,20 @@ class Vehicle(SensorCalibration, Reporting):
             if self.gps is None:
                 return TEMP_REJECTED, "set home: no GPS"
             lat_deg, lon_deg, alt_amsl_m = self.gps.lat_deg, self.gps.lon_deg, self.gps.alt_m
+        if _non_finite(lat_deg, lon_deg, alt_amsl_m):
+            return DENIED, "set home denied: a non-finite value"
         if self.armed:
             return DENIED, "set home denied while armed"
         alt = self.origin[2] if alt_amsl_m is None else alt_amsl_m
         self.origin = (lat_deg, lon_deg, alt)
         self.guidance.home = self.origin
         if self.gps is not None:
-            self.on_gps(self.gps)
+            self._on_gps(self.gps)
         return ACCEPTED
 
     def change_speed(self, speed_m_s, ground) -> vp.Result:
+        if _non_finite(speed_m_s):
+            return DENIED, "change speed denied: non-finite speed"
         self.guidance.cruise_m_s = speed_m_s if speed_m_s and speed_m_s > 0 else None
         return ACCEPTED
 
@@ -434,15 +558,9 @@ class Vehicle(SensorCalibration, Reporting):
             self.say("baro calibration: collecting")
             return ACCEPTED
         if kind == vp.Calibration.GYRO:
-            self._gyrocal = None
-            self._start_gyrocal()
-            return ACCEPTED
+            return self._gyrocal_command()
         if kind == vp.Calibration.LEVEL:
-            if self.estimate is None:
-                return TEMP_REJECTED, "level calibration: no estimate yet"
-            roll, pitch, _ = self.estimate.euler_rad
-            self.say(f"level: roll {math.degrees(roll):.2f} pitch {math.degrees(pitch):.2f} deg")
-            return ACCEPTED
+            return self._level_calibrate()
         return mavlink.MAV_RESULT_UNSUPPORTED, f"{kind.value} calibration not supported"
 
     def reboot(self, shutdown: bool) -> vp.Result:

@@ -15,6 +15,7 @@ writes the vehicle's state.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from autopilot import estimation
@@ -29,20 +30,37 @@ MAGCAL_SPIN_US = 40_000_000     # hovering: the spin must be over by then
 MAGCAL_FIT_EVERY_US = 2_000_000
 GYROCAL_US = 2_000_000          # gyro bias: the mean over this long, standing still ...
 GYROCAL_STILL_RAD_S = math.radians(2.0)   # ... with a scatter below this (a moving vehicle: no calibration)
+LEVEL_MAX_RAD = math.radians(10.0)        # level calibration: a larger trim is a vehicle not standing level
 DENIED = mavlink.MAV_RESULT_DENIED
 TEMP_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
 
 
 class SensorCalibration:
-    def _start_gyrocal(self) -> None:
+    def _start_gyrocal(self, acked: bool = False) -> None:
         """Measure the gyro bias while the vehicle stands still (at every start, as ArduPilot's INS_GYR_CAL
-        and the report's "all sensors were checked and calibrated" on the field, Sec. VI.F)."""
+        and the report's "all sensors were checked and calibrated" on the field, Sec. VI.F).  ``acked``:
+        started by PREFLIGHT_CALIBRATION, whose final COMMAND_ACK goes out when it ends."""
         self._gyrocal = [0, [0.0] * 3, [0.0] * 3, None]      # n, sum, sum of squares, end time
+        self._gyrocal_acked = acked
+        self.gyrocal_failed: str | None = None              # why the last one failed (pre-arm refuses)
+
+    def _gyrocal_command(self) -> vp.Result:
+        """PREFLIGHT_CALIBRATION gyro: IN_PROGRESS now, the final COMMAND_ACK when the 2 s are over."""
+        if self._gyrocal is not None and self._gyrocal_acked:     # a repeated command (lost ACK)
+            return mavlink.MAV_RESULT_IN_PROGRESS, None
+        self._start_gyrocal(acked=True)
+        return mavlink.MAV_RESULT_IN_PROGRESS, f"gyro calibration: keep the vehicle still ({GYROCAL_US / 1e6:g} s)"
+
+    def _gyrocal_end(self, failed: str | None) -> None:
+        self._gyrocal, self.gyrocal_failed = None, failed
+        if self._gyrocal_acked:
+            self.completed.append((mavlink.MAV_CMD_PREFLIGHT_CALIBRATION,
+                                   mavlink.MAV_RESULT_FAILED if failed else mavlink.MAV_RESULT_ACCEPTED))
 
     def _gyrocal_step(self, s: hil.SensorSample) -> None:
         c = self._gyrocal
         if self.armed:
-            self._gyrocal = None
+            self._gyrocal_end("armed during the calibration")
             return
         if c[3] is None:
             c[3] = s.t_us + GYROCAL_US
@@ -55,16 +73,49 @@ class SensorCalibration:
             c[2][i] += g[i] * g[i]
         if s.t_us < c[3]:
             return
-        self._gyrocal = None
         n = c[0]
+        if n == 0:
+            self._gyrocal_end("no finite gyro sample")
+            self.say("gyro calibration failed: no finite gyro sample", mavlink.MAV_SEVERITY_WARNING)
+            return
         mean = [c[1][i] / n for i in range(3)]
         std = max(math.sqrt(max(0.0, c[2][i] / n - mean[i] ** 2)) for i in range(3))
         if std > GYROCAL_STILL_RAD_S:
+            self._gyrocal_end("the vehicle moved")
             self.say(f"gyro calibration failed: the vehicle moved ({math.degrees(std):.2f} deg/s)",
                      mavlink.MAV_SEVERITY_WARNING)
             return
         self.gyro_ofs = tuple(mean)
+        self._gyrocal_end(None)
         self.say("gyro calibrated: bias " + " ".join(f"{math.degrees(v):+.3f}" for v in mean) + " deg/s")
+
+    def _level_calibrate(self) -> vp.Result:
+        """PREFLIGHT_CALIBRATION level: the estimated roll and pitch standing level become AHRS_TRIM_X/Y
+        (persisted), subtracted from the attitude the controller flies (:meth:`flown_attitude`)."""
+        e = self.estimate
+        if e is None or not e.valid or self.align_until_us != 0:
+            return TEMP_REJECTED, "level calibration: the estimator is not aligned yet"
+        roll, pitch, _ = e.euler_rad
+        if abs(roll) > LEVEL_MAX_RAD or abs(pitch) > LEVEL_MAX_RAD:
+            return mavlink.MAV_RESULT_FAILED, (f"level calibration failed: roll {math.degrees(roll):.1f} pitch "
+                                               f"{math.degrees(pitch):.1f} deg, not standing level")
+        self.params.set("AHRS_TRIM_X", roll, save=False)
+        self.params.set("AHRS_TRIM_Y", pitch, save=False)
+        self.params.save()                              # one atomic write of the store
+        self.say(f"level calibration done: trim roll {math.degrees(roll):+.2f} pitch {math.degrees(pitch):+.2f} deg")
+        return mavlink.MAV_RESULT_ACCEPTED, None
+
+    def flown_attitude(self):
+        """The estimate with the level trim (AHRS_TRIM_X/Y) taken off roll and pitch: what the controller
+        flies, the pre-arm tilt check tests and telemetry reports."""
+        e = self.estimate
+        tx, ty = self.p.get("AHRS_TRIM_X", 0.0), self.p.get("AHRS_TRIM_Y", 0.0)
+        if e is None or not (tx or ty):
+            return e
+        roll, pitch, yaw = e.euler_rad
+        euler = (roll - tx, pitch - ty, yaw)
+        q = estimation.euler_to_quat(euler)
+        return dataclasses.replace(e, euler_rad=euler, quat=tuple(float(c) for c in q))
 
     def _mag_corrected(self, mag_b):
         """The raw field minus the hard-iron offsets (MAG_OFS_*): what the estimators see."""

@@ -13,7 +13,6 @@ from autopilot.services.modes import Mode
 from link import geo
 from link.mavlink import mavlink
 
-GPS_LOST_US = 1_500_000
 GEODETIC_EVERY_US = 50_000
 
 
@@ -41,7 +40,7 @@ class Reporting:
 
     def snapshot(self) -> vp.VehicleSnapshot:
         """Everything the telemetry streams report, now (see VehicleSnapshot)."""
-        g, e, s, gps = self.guidance, self.estimate, self.sensor, self.gps
+        g, e, s, gps = self.guidance, self.flown_attitude(), self.sensor, self.gps
         kw = {}
         if e is not None:
             kw.update(roll_rad=e.euler_rad[0], pitch_rad=e.euler_rad[1], yaw_rad=e.euler_rad[2], q_xyzw=e.quat,
@@ -76,7 +75,7 @@ class Reporting:
                       control_vars=tuple(telemetry_selection(o.telemetry, int(self.p["TLM_NVF_SEL"])).items()))
         failing = self.prearm_failure()
         sched = self.scheduler.summary()
-        gps_ok = gps is not None and gps.fix_type >= 3 and self.t_us - gps.t_us < GPS_LOST_US
+        gps_ok = self._gps_ok()
         return vp.VehicleSnapshot(
             t_us=self.t_us, armed=self.armed, custom_mode=int(g.mode),
             system_status=(mavlink.MAV_STATE_CRITICAL if self.armed and (g.gps_lost or self.gcs_lost_since)
@@ -86,7 +85,7 @@ class Reporting:
             prearm_ok=self.armed or failing is None,      # the checks are for arming; once armed they passed
             mission_state=mavlink.MISSION_STATE_COMPLETE if g.mission_done and g.mission else None,
             sched_slips=sum(t["slips"] for t in sched.values()),
-            sched_overruns=sum(t["overruns"] for t in sched.values()),
+            sched_overruns=sum(t["overruns"] for t in sched.values()), core_faults=self.faults,
             sim_state=self.truth, **kw)
 
     def status_line(self) -> str:

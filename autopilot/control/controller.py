@@ -206,6 +206,18 @@ def _finite(*xs: float) -> bool:
     return all(math.isfinite(x) for x in xs)
 
 
+def setpoint_finite(sp: Setpoint) -> bool:
+    """Every number the setpoint's axes use is finite (``speed_max_m_s`` and ``climb_rate_m_s`` may be
+    NaN = default or +inf = no limit, as documented on :class:`Setpoint`)."""
+    try:
+        xs = [sp.collective if sp.vertical == Vertical.COLLECTIVE else sp.alt_m,
+              sp.heading_rad if sp.yaw == Yaw.HEADING else sp.yaw_rate_rad_s]
+        xs += list(sp.pos_ne_m) if sp.horizontal == Horizontal.POSITION else [sp.roll_rad, sp.pitch_rad]
+        return _finite(*map(float, xs))
+    except (TypeError, ValueError):
+        return False
+
+
 class FlightController:
     """Thin holder of ``ControllerState`` over the pure steps; see the module docstring."""
 
@@ -233,6 +245,8 @@ class FlightController:
         s = self.state
         if pos_ned_m is None or not _finite(*map(float, pos_ned_m[:2])):
             return s.pos_out
+        if isinstance(target, Setpoint) and not setpoint_finite(target):
+            return s.pos_out                       # a non-finite target: hold the last output
         mag_max = None
         if isinstance(target, Setpoint):
             tgt = target.pos_ne_m if target.horizontal == Horizontal.POSITION else None
@@ -260,8 +274,8 @@ class FlightController:
         """Swash plate control (Fig. 16) and heading lock (Fig. 17) -> servos, tail, throttle.
 
         ``estimate``: ``autopilot.estimation.AttitudeEstimate`` (uses ``euler_rad`` (roll, pitch,
-        yaw) and ``rates_b_rad_s`` (p, q, r), bias-corrected).  A non-finite input holds the last
-        outputs (``telemetry['ctl_hold'] = 1``).
+        yaw) and ``rates_b_rad_s`` (p, q, r), bias-corrected).  A non-finite input (estimate, altitude
+        or setpoint) holds the last outputs (``telemetry['ctl_hold'] = 1``).
         """
         if params is not None:
             self._params = params
@@ -271,7 +285,7 @@ class FlightController:
         phi, theta, psi = (float(v) for v in estimate.euler_rad)
         p, q, r = (float(v) for v in estimate.rates_b_rad_s)
         baro = float(baro_alt_m)
-        if not _finite(phi, theta, psi, p, q, r, baro):
+        if not _finite(phi, theta, psi, p, q, r, baro) or not setpoint_finite(setpoint):
             last = self._last or self._idle_output(g, 0.0, False, {})
             tel = dict(last.telemetry, ctl_hold=1.0)
             return dataclasses.replace(last, telemetry=tel)

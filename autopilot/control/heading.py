@@ -50,8 +50,9 @@ def wrap_heading_error(err_rad: float) -> float:
     """Appendix: ``Psi_error -= 6.28319 if > PI``, ``+= 6.28319 if < -PI`` (A4: the "= PI" row is a no-op).
 
     A single +-2 pi step as printed only suffices for |err| < 3 pi; we wrap fully.
+    A non-finite error stays NaN (``math.remainder`` raises on an infinity).
     """
-    return math.remainder(err_rad, 2.0 * math.pi)
+    return math.remainder(err_rad, 2.0 * math.pi) if math.isfinite(err_rad) else math.nan
 
 
 def heading_error(psi_des_rad: float, psi_rad: float, err_max_rad: float = HDG_ERR_MAX_RAD) -> float:
@@ -81,7 +82,15 @@ def tail_switch(opt_tail: float, opt_tail_prev: float, held: int, switch: float 
 def heading_step(state: HeadingState, psi_des_rad: float, psi_rad: float, r_rad_s: float,
                  g: HeadingGains, dt: float, hold_integral: bool = False
                  ) -> tuple[HeadingState, dict[str, float]]:
-    """One 12 Hz heading-lock update -> ``opt_tail`` and its components."""
+    """One 12 Hz heading-lock update -> ``opt_tail`` and its components.
+
+    A non-finite heading target, heading or yaw rate holds the last output and the state
+    (``hdg_hold = 1``), as the other blocks do for non-finite inputs.
+    """
+    if not (math.isfinite(psi_des_rad) and math.isfinite(psi_rad) and math.isfinite(r_rad_s)):
+        return state, {"psi_err": 0.0, "int_psi": state.int_psi, "hdg_p": 0.0, "hdg_i": g.ki * state.int_psi,
+                       "hdg_d": 0.0, "opt_tail": state.opt_tail_prev, "tail_sat": 0.0,
+                       "tail_held": float(state.held), "hdg_hold": 1.0}
     err = heading_error(psi_des_rad, psi_rad, g.err_max_rad)
     integ = state.int_psi
     p, d = g.kp * err, -g.kd * r_rad_s

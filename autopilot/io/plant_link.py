@@ -5,6 +5,12 @@ Until samples flow, a HEARTBEAT every ``ANNOUNCE_S`` (wall) tells the plant
 where the autopilot is.  Every HIL_SENSOR gets exactly one HIL_ACTUATOR_CONTROLS;
 a repeated sample (the plant re-sends what it thinks was lost) gets the cached
 reply again, so the plant's trajectory never depends on timing.
+
+A sample from before the cached replies cannot be a re-send: it comes from a
+new plant whose clock started again (a restarted ``minirotor plant`` on the
+same port).  :attr:`PlantLink.restarted` then holds ``(last t_us, new t_us)``
+and nothing more is returned: everything the autopilot keeps hangs on the old
+clock, so the process stops (autopilot/process.py).
 """
 from __future__ import annotations
 
@@ -33,6 +39,7 @@ class PlantLink:
         self.rx_bad = 0
         self.duplicates = 0
         self.stale = 0
+        self.restarted: tuple[int, int] | None = None
         self._pending: list[bytes] = []
 
     def announce(self, now_wall: float) -> None:
@@ -74,6 +81,9 @@ class PlantLink:
                         self._send(self.replies[t])
                         continue
                     if t <= self.last_t_us:
+                        if not self.replies or t < next(iter(self.replies)):
+                            self.restarted = (self.last_t_us, t)
+                            return out
                         self.stale += 1
                         continue
                 out.append(m)
@@ -93,11 +103,6 @@ class PlantLink:
         if self._pending:
             self._send(b"".join(self._pending))
             self._pending.clear()
-
-    def restart(self) -> None:
-        """The plant started over (its clock jumped back): forget the old timeline."""
-        self.replies.clear()
-        self.last_t_us = -1
 
     def close(self) -> None:
         self.sock.close()

@@ -68,7 +68,8 @@ CONTROL_BITS = (S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | S.MAV_SYS_STATUS_
 def sys_status(s: VehicleSnapshot):
     """Present/enabled/health bits; the geofence is always healthy (MAVProxy prints "fence breach" otherwise).
 
-    errors_count1 / errors_count2 carry the scheduler's missed deadlines (slips) and overruns;
+    errors_count1 / errors_count2 carry the scheduler's missed deadlines (slips) and overruns,
+    errors_count3 the faults the flight core caught in its 120 Hz path;
     errors_comm is filled by the router (malformed input on all links).
     """
     health = CONTROL_BITS | S.MAV_SYS_STATUS_GEOFENCE
@@ -87,7 +88,8 @@ def sys_status(s: VehicleSnapshot):
         present, present, health & present, _i(s.load_pct * 10, 0, 1000),
         _i(s.battery_voltage_v * 1000, 0, UINT16_MAX - 1, UINT16_MAX), _i(s.battery_current_a * 100, -1, INT16_MAX, -1),
         max(-1, min(100, int(s.battery_remaining_pct))), 0, 0,
-        _i(s.sched_slips, 0, UINT16_MAX), _i(s.sched_overruns, 0, UINT16_MAX), 0, 0, 0, 0, 0)
+        _i(s.sched_slips, 0, UINT16_MAX), _i(s.sched_overruns, 0, UINT16_MAX), _i(s.core_faults, 0, UINT16_MAX),
+        0, 0, 0, 0)
 
 
 def attitude(s: VehicleSnapshot):

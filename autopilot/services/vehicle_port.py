@@ -191,6 +191,8 @@ class VehicleSnapshot:
     # sent as SYS_STATUS errors_count1 / errors_count2 (saturating at 65535)
     sched_slips: int = 0
     sched_overruns: int = 0
+    # faults caught in the flight core's 120 Hz path (exceptions, non-finite values), SYS_STATUS errors_count3
+    core_faults: int = 0
     # outputs: PWM microseconds for channels 1..8 (0 = unused)
     servo_us: tuple[int, ...] = (0,) * 8
     # control variables for NAMED_VALUE_FLOAT (names <= 10 characters), e.g. ("phi_true", 0.01)

@@ -8,51 +8,12 @@ import math
 import pytest
 
 from autopilot.services.modes import Mode
-from autopilot.vehicle import Vehicle
 from link import hil
 from plant.model import Helicopter
+from tests.vehicle.flight import RATE, Flight
 
-RATE = 120
-
-
-class Flight:
-    def __init__(self, tmp_path, seed=3):
-        self.v = Vehicle(rate_hz=RATE, workdir=tmp_path)
-        self.h = Helicopter(sensors="typical", seed=seed, rate_hz=RATE)
-        self.h.reset_on_ground()
-        self.queue = [hil.INITIAL_COMMAND] * hil.DEFAULT_LATENCY_SAMPLES
-        self.gps = True
-        self.corrupt = False
-        self.commands = []
-
-    def run(self, seconds):
-        for _ in range(int(seconds * RATE)):
-            s, g, truth = self.h.step(self.queue.pop(0))
-            if g is not None and self.gps:
-                self.v.on_gps(g)
-            if self.corrupt:
-                s = hil.SensorSample(s.t_us, (math.nan,) * 3, (math.nan,) * 3, (math.nan,) * 3, s.abs_pressure_hpa,
-                                     s.diff_pressure_hpa, s.pressure_alt_m, s.temperature_c, s.fields_updated)
-            cmd = self.v.on_sensor(s)
-            self.commands.append(cmd)
-            self.queue.append(cmd)
-            self.truth = truth
-            assert not self.h.crashed, self.h.crash_reason
-
-    def texts(self):
-        return [t for _, t in self.v.texts]
-
-    def take_off(self):
-        self.run(6.0)
-        assert self.v.prearm_failure() is None
-        assert self.v.arm(False)[0] == 0
-        assert self.v.takeoff(None)[0] == 0
-        for _ in range(60 * 12):
-            self.run(1 / 12)
-            if self.v.guidance.mode == Mode.AUTO_LOITER:
-                break
-        assert self.v.guidance.mode == Mode.AUTO_LOITER
-        self.run(5.0)
+ACCEPTED, FAILED, IN_PROGRESS = 0, 4, 5                 # MAV_RESULT
+CALIBRATION = 241                                       # MAV_CMD_PREFLIGHT_CALIBRATION
 
 
 def test_gps_lost_in_hover_holds_level_and_lands(tmp_path):
@@ -123,13 +84,20 @@ def test_gyro_calibration_needs_a_still_vehicle_and_a_disarmed_one(tmp_path):
     f = Flight(tmp_path)
     f.run(3.0)
     before = f.v.gyro_ofs
-    assert f.v.calibrate(Calibration.GYRO)[0] == 0
+    assert f.v.calibrate(Calibration.GYRO)[0] == IN_PROGRESS
+    assert f.v.prearm_failure() == "gyro calibration running"
     for k in range(3 * RATE):                        # somebody turns it over in the hand: 20 deg/s swings
         s = hil.SensorSample(k * 8333, (0.0, 0.0, -9.8), (0.35 * math.sin(k / 10), 0.0, 0.0), (0.2, 0.0, 0.4),
                              1013.0, 0.0, 0.0, 15.0, 0)
         if f.v._gyrocal is not None:
             f.v._gyrocal_step(s)
     assert any("gyro calibration failed: the vehicle moved" in t for t in f.texts())
+    assert f.v.completed == [(CALIBRATION, FAILED)]          # the final COMMAND_ACK
     assert f.v.gyro_ofs == before
+    assert "gyro calibration failed" in f.v.arm(False)[1]
+    f.v.completed.clear()
+    assert f.v.calibrate(Calibration.GYRO)[0] == IN_PROGRESS   # again, standing still
+    f.run(2.5)
+    assert f.v.completed == [(CALIBRATION, ACCEPTED)]
     f.take_off()
     assert f.v.calibrate(Calibration.GYRO)[0] != 0   # not in the air

@@ -1,0 +1,47 @@
+"""A plant restarted under a flying autopilot (issue 9 item 6): the real processes, the plant killed by
+PID and a new one started on the same port.  The autopilot notices at the new plant's first sample (its
+clock went back), says so to the ground station and on stderr, and exits with status 3; it never hangs
+in a silent lockstep deadlock."""
+import signal
+import subprocess
+import time
+
+from gcs_tools.testing import sitl
+
+PLANT_RESTARTED_EXIT = 3
+
+
+def _wait(cond, wall_s: float, v) -> bool:
+    deadline = time.monotonic() + wall_s
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        v.wait_for_update(0.05)
+    return cond()
+
+
+def test_a_restarted_plant_stops_the_autopilot_with_a_clear_message():
+    with sitl(speedup=0, seed=5, launcher="split") as v:
+        v.wait_armable(timeout_sim_s=30, timeout_wall_s=30)
+        v.arm()
+        v.takeoff(5.0)
+        v.wait_until(lambda v: (v.altitude_rel_m or 0) > 1.0, timeout_sim_s=40, timeout_wall_s=60)
+        run = v.processes
+        plant, autopilot = run.procs
+        plant.send_signal(signal.SIGKILL)
+        plant.wait(5)
+        log = run.workdir / "plant2.log"
+        with open(log, "wb") as out:
+            run.procs.append(subprocess.Popen(run.commands[0], stdout=out, stderr=subprocess.STDOUT,
+                                              stdin=subprocess.DEVNULL, cwd=str(run.workdir)))
+        assert _wait(lambda: "plant: listening" in log.read_text(errors="replace"), 30, v), log.read_text()
+        listening = time.monotonic()
+        assert _wait(lambda: autopilot.poll() is not None, 10, v), "the autopilot hung after the plant restart"
+        noticed_s = time.monotonic() - listening
+        print(f"restart noticed {noticed_s:.2f} s after the new plant listened")
+        assert autopilot.returncode == PLANT_RESTARTED_EXIT
+        assert noticed_s < 1.5, noticed_s     # <= 0.5 s to the autopilot's next HEARTBEAT, then the first sample
+        _wait(lambda: any("plant restarted" in s.text for s in v.statustexts), 2, v)
+        assert any("plant restarted" in s.text for s in v.statustexts)
+        ap_log = (run.workdir / "autopilot.log").read_text(errors="replace")
+        assert "autopilot: plant restarted (its clock went back from" in ap_log
