@@ -8,7 +8,7 @@ lines, mission items reached, a request to disarm after touch-down).
 Frames: positions local NED at home (m), altitudes up-positive above home (m,
 the barometric datum), headings true (rad).
 
-Modes (PX4 layout, :mod:`autopilot.services.modes`):
+Modes (:class:`autopilot.vehicle_types.FlightMode`; PX4's layout on the wire, :mod:`autopilot.services.modes`):
 
 ==============  ==============================================================
 STABILIZED      attitude from MANUAL_CONTROL sticks, stick collective
@@ -27,10 +27,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from enum import Enum, auto
+
 from autopilot.control.controller import Setpoint
-from autopilot.services import mission_items as mi
-from autopilot.mission_exec import Event, MissionExecutor, _Leg
-from autopilot.services.modes import Mode
+from autopilot.mission_exec import MissionExecutor, _Leg
+from autopilot.vehicle_types import (Current, Disarm, FlightMode, ModeChanged, NavKind, OffboardTarget, Severity,
+                                     Spin, Sticks, Text)
 from link import geo
 from link.units import wrap_pi
 
@@ -48,7 +50,21 @@ STICK_SPEED_M_S = 3.0               # POSCTL: full stick moves the hold point th
 MANUAL_TIMEOUT_US = 1_000_000
 MAG_SPIN_RATE_RAD_S = math.radians(30.0)    # magnetometer calibration spin: the heading target turns this fast ...
 MAG_SPIN_ANGLE_RAD = math.radians(400.0)    # ... through this angle, then returns to the heading before the spin
-MAG_SPIN_MODES = (Mode.AUTO_LOITER, Mode.POSCTL)
+MAG_SPIN_MODES = (FlightMode.AUTO_LOITER, FlightMode.POSCTL)
+
+
+class Phase(Enum):
+    """Where a mode is in its sequence."""
+    IDLE = auto()
+    HOLD = auto()          # POSCTL, AUTO.LOITER, ...
+    SPOOL = auto()         # AUTO.TAKEOFF: rotor to governor speed
+    CLIMB = auto()         # AUTO.TAKEOFF, AUTO.RTL
+    RETURN = auto()        # AUTO.RTL: fly home
+    WAIT = auto()          # AUTO.RTL: hover over home
+    DESCEND = auto()       # AUTO.LAND
+    RUN = auto()           # AUTO.MISSION
+    TRACK = auto()         # OFFBOARD: following the setpoints
+    STALE = auto()         # OFFBOARD: setpoints stopped, holding
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,13 +85,13 @@ class NavInput:
 class Guidance(MissionExecutor):
     """Mode state machine and mission executor.  See the module docstring."""
     home: tuple[float, float, float] | None = None    # lat, lon, alt AMSL: the NED origin
-    mode: Mode = Mode.POSCTL
-    phase: str = "idle"
+    mode: FlightMode = FlightMode.POSCTL
+    phase: Phase = Phase.IDLE
     hold_ne: tuple[float, float] = (0.0, 0.0)
     hold_alt: float = 0.0
     heading: float = 0.0                # psi_DES
     takeoff_alt: float = 0.0
-    after_takeoff: Mode = Mode.AUTO_LOITER
+    after_takeoff: FlightMode = FlightMode.AUTO_LOITER
     cruise_m_s: float | None = None     # DO_CHANGE_SPEED; None = NAV_SPEED_MAX
     mission: tuple = ()
     seq: int = 0
@@ -85,18 +101,18 @@ class Guidance(MissionExecutor):
     in_air: bool = False
     still_since_us: int | None = None
     phase_since_us: int = 0
-    manual: object = None               # latest ManualControl
-    offboard: object = None             # latest PositionTarget
+    manual: Sticks | None = None        # the latest stick input
+    offboard: OffboardTarget | None = None   # the latest offboard setpoint
     gps_lost: bool = False
     events: list = field(default_factory=list)
-    mag_spin: str = ""                  # calibration spin: "" | "turning" | "done" | "aborted" (the vehicle reads it)
+    mag_spin: Spin = Spin.NONE          # the magnetometer calibration spin (the vehicle's calibration reads it)
     mag_spin_t0_us: int = 0
     mag_spin_heading0: float = 0.0
 
     # ---- helpers -------------------------------------------------------------------------------
 
-    def say(self, text: str, severity: int = 6) -> None:
-        self.events.append(Event("text", text, severity))
+    def say(self, text: str, severity: Severity = Severity.INFO) -> None:
+        self.events.append(Text(text, Severity(severity)))
 
     def to_ne(self, lat: float, lon: float) -> tuple[float, float]:
         n, e, _ = geo.geodetic_to_ned(lat, lon, self.home[2], self.home[0], self.home[1], self.home[2])
@@ -105,16 +121,16 @@ class Guidance(MissionExecutor):
     def rel_alt(self, item) -> float | None:
         if not math.isfinite(item.alt_m):
             return None
-        if item.frame == mi.FRAME_GLOBAL:
+        if not item.relative_alt:
             return item.alt_m - self.home[2]
         return item.alt_m
 
     def _speed(self, p) -> float:
         return self.cruise_m_s if self.cruise_m_s else p["NAV_SPEED_MAX"]
 
-    def _enter(self, mode: Mode, phase: str, t_us: int) -> None:
+    def _enter(self, mode: FlightMode, phase: str, t_us: int) -> None:
         if mode != self.mode:
-            self.events.append(Event("mode", value=int(mode)))
+            self.events.append(ModeChanged(mode))
         self.mode, self.phase, self.phase_since_us = mode, phase, t_us
         self.still_since_us = None
 
@@ -129,34 +145,34 @@ class Guidance(MissionExecutor):
     def safe_hold(self, x: NavInput, land: bool = False) -> None:
         """After a fault: forget the mode's targets and hover where the vehicle is (AUTO.LOITER at the
         default speed), or land there."""
-        self.leg, self.cruise_m_s, self.offboard, self.mag_spin = None, None, None, ""
+        self.leg, self.cruise_m_s, self.offboard, self.mag_spin = None, None, None, Spin.NONE
         self.hold_ne = (0.0, 0.0) if x.pos_ne_m is None else x.pos_ne_m
         if land:
             self.land(x)
             return
         self._hold_here(x)
-        self._enter(Mode.AUTO_LOITER, "hold", x.t_us)
+        self._enter(FlightMode.AUTO_LOITER, Phase.HOLD, x.t_us)
 
-    def set_mode(self, mode: Mode, x: NavInput) -> str | None:
+    def set_mode(self, mode: FlightMode, x: NavInput) -> str | None:
         """Switch mode; None if accepted, else the reason."""
-        if mode in (Mode.POSCTL, Mode.AUTO_LOITER, Mode.AUTO_MISSION, Mode.AUTO_RTL, Mode.OFFBOARD) \
+        if mode in (FlightMode.POSCTL, FlightMode.AUTO_LOITER, FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL, FlightMode.OFFBOARD) \
                 and x.pos_ne_m is None:
             return f"{mode.name} needs a GPS position"
-        if mode == Mode.OFFBOARD and (self.offboard is None or x.t_us - self.offboard.t_us > OFFBOARD_TIMEOUT_US):
+        if mode == FlightMode.OFFBOARD and (self.offboard is None or x.t_us - self.offboard.t_us > OFFBOARD_TIMEOUT_US):
             return "OFFBOARD needs a setpoint stream first"
-        if mode == Mode.AUTO_MISSION:
+        if mode == FlightMode.AUTO_MISSION:
             return self.mission_start(self.seq if not self.mission_done else 0, x)
-        if mode == Mode.AUTO_TAKEOFF:
+        if mode == FlightMode.AUTO_TAKEOFF:
             return self.takeoff(None, x)
-        if mode == Mode.AUTO_RTL:
+        if mode == FlightMode.AUTO_RTL:
             return self.rtl(x)
-        if mode == Mode.AUTO_LAND:
+        if mode == FlightMode.AUTO_LAND:
             return self.land(x)
         self._hold_here(x)
-        self._enter(mode, "hold", x.t_us)
+        self._enter(mode, Phase.HOLD, x.t_us)
         return None
 
-    def takeoff(self, alt_rel_m: float | None, x: NavInput, then: Mode = Mode.AUTO_LOITER) -> str | None:
+    def takeoff(self, alt_rel_m: float | None, x: NavInput, then: FlightMode = FlightMode.AUTO_LOITER) -> str | None:
         if not x.armed:
             return "takeoff denied: not armed"
         if x.pos_ne_m is None:
@@ -167,13 +183,13 @@ class Guidance(MissionExecutor):
             target = max(target, x.alt_m)
         self.takeoff_alt = target
         self.after_takeoff = then
-        self._enter(Mode.AUTO_TAKEOFF, "climb" if self.in_air else "spool", x.t_us)
+        self._enter(FlightMode.AUTO_TAKEOFF, Phase.CLIMB if self.in_air else Phase.SPOOL, x.t_us)
         self.say(f"takeoff to {target:.1f} m")
         return None
 
     def land(self, x: NavInput) -> str | None:
         self._hold_here(x)
-        self._enter(Mode.AUTO_LAND, "descend", x.t_us)
+        self._enter(FlightMode.AUTO_LAND, Phase.DESCEND, x.t_us)
         self.say("landing")
         return None
 
@@ -184,7 +200,7 @@ class Guidance(MissionExecutor):
             return "RTL denied: on the ground"
         self._hold_here(x)
         self.hold_alt = max(x.alt_m, x.params["RTL_ALT"])
-        self._enter(Mode.AUTO_RTL, "climb", x.t_us)
+        self._enter(FlightMode.AUTO_RTL, Phase.CLIMB, x.t_us)
         self.say("returning to launch")
         return None
 
@@ -199,8 +215,8 @@ class Guidance(MissionExecutor):
             self.heading = yaw
         if speed is not None and speed > 0:
             self.cruise_m_s = speed
-        if self.mode != Mode.AUTO_LOITER:
-            self._enter(Mode.AUTO_LOITER, "hold", x.t_us)
+        if self.mode != FlightMode.AUTO_LOITER:
+            self._enter(FlightMode.AUTO_LOITER, Phase.HOLD, x.t_us)
         return None
 
     def mission_start(self, first: int, x: NavInput) -> str | None:
@@ -214,7 +230,7 @@ class Guidance(MissionExecutor):
         self.mission_done = False
         self.jumps = {}
         self.leg = None
-        self.events.append(Event("current", value=self.seq))
+        self.events.append(Current(self.seq))
         if not self.in_air:
             alt = None
             for it in self.mission[self.seq:]:
@@ -222,10 +238,10 @@ class Guidance(MissionExecutor):
                     alt = self.rel_alt(it)
                     break
             first_item = self.mission[self.seq]
-            if first_item.command == mi.NAV_TAKEOFF and self.rel_alt(first_item) is not None:
+            if first_item.kind == NavKind.TAKEOFF and self.rel_alt(first_item) is not None:
                 alt = self.rel_alt(first_item)
-            return self.takeoff(alt, x, then=Mode.AUTO_MISSION)
-        self._enter(Mode.AUTO_MISSION, "run", x.t_us)
+            return self.takeoff(alt, x, then=FlightMode.AUTO_MISSION)
+        self._enter(FlightMode.AUTO_MISSION, Phase.RUN, x.t_us)
         return None
 
     def set_mission(self, items: tuple, x_t_us: int) -> None:
@@ -235,9 +251,9 @@ class Guidance(MissionExecutor):
         self.leg = None
         if self.seq >= len(self.mission):
             self.seq = max(0, len(self.mission) - 1)
-            self.mission_done = self.mode == Mode.AUTO_MISSION
-        if self.mode == Mode.AUTO_MISSION and not self.mission:
-            self._enter(Mode.AUTO_LOITER, "hold", x_t_us)
+            self.mission_done = self.mode == FlightMode.AUTO_MISSION
+        if self.mode == FlightMode.AUTO_MISSION and not self.mission:
+            self._enter(FlightMode.AUTO_LOITER, Phase.HOLD, x_t_us)
 
     def set_current(self, seq: int) -> None:
         self.seq = seq
@@ -257,27 +273,27 @@ class Guidance(MissionExecutor):
             return Setpoint(armed=False)
 
         self._detect_liftoff(x)
-        if x.pos_ne_m is None and self.mode not in (Mode.STABILIZED, Mode.ALTCTL):
+        if x.pos_ne_m is None and self.mode not in (FlightMode.STABILIZED, FlightMode.ALTCTL):
             return self._no_gps(x)
         if self.gps_lost:
             self.gps_lost = False
             self.say("GPS back")
 
-        if self.mode == Mode.STABILIZED:
+        if self.mode == FlightMode.STABILIZED:
             return self._stabilized(x)
-        if self.mode == Mode.ALTCTL:
+        if self.mode == FlightMode.ALTCTL:
             return self._altctl(x)
-        if self.mode == Mode.POSCTL:
+        if self.mode == FlightMode.POSCTL:
             return self._posctl(x)
-        if self.mode == Mode.AUTO_TAKEOFF:
+        if self.mode == FlightMode.AUTO_TAKEOFF:
             return self._takeoff(x)
-        if self.mode == Mode.AUTO_MISSION:
+        if self.mode == FlightMode.AUTO_MISSION:
             return self._mission(x)
-        if self.mode == Mode.AUTO_RTL:
+        if self.mode == FlightMode.AUTO_RTL:
             return self._rtl(x)
-        if self.mode == Mode.AUTO_LAND:
+        if self.mode == FlightMode.AUTO_LAND:
             return self._land(x)
-        if self.mode == Mode.OFFBOARD:
+        if self.mode == FlightMode.OFFBOARD:
             return self._offboard(x)
         return self._hold(x)      # AUTO_LOITER
 
@@ -285,29 +301,29 @@ class Guidance(MissionExecutor):
         """Turn the heading target through MAG_SPIN_ANGLE_RAD in the hover (magnetometer calibration).
 
         Only hovering in AUTO.LOITER or POSCTL; None if started, else the reason.  ``mag_spin``
-        is "turning" until the target is back at the previous heading ("done"), or "aborted"
+        is TURNING until the target is back at the previous heading (DONE), or ABORTED
         when the hover ends first (mode change, landing, disarm)."""
         if not self.in_air or self.mode not in MAG_SPIN_MODES:
             return "calibration spin: hover in AUTO.LOITER or POSCTL first"
-        self.mag_spin, self.mag_spin_t0_us, self.mag_spin_heading0 = "turning", t_us, self.heading
+        self.mag_spin, self.mag_spin_t0_us, self.mag_spin_heading0 = Spin.TURNING, t_us, self.heading
         self.say(f"calibration spin: {math.degrees(MAG_SPIN_ANGLE_RAD):.0f} deg at "
                  f"{math.degrees(MAG_SPIN_RATE_RAD_S):.0f} deg/s")
         return None
 
     def _mag_spin(self, x: NavInput) -> None:
-        if self.mag_spin != "turning":
+        if self.mag_spin != Spin.TURNING:
             return
         if not x.armed or not self.in_air or self.mode not in MAG_SPIN_MODES:
-            self.mag_spin = "aborted"
+            self.mag_spin = Spin.ABORTED
             return
         turned = MAG_SPIN_RATE_RAD_S * (x.t_us - self.mag_spin_t0_us) * 1e-6
         if turned >= MAG_SPIN_ANGLE_RAD:
-            self.heading, self.mag_spin = self.mag_spin_heading0, "done"
+            self.heading, self.mag_spin = self.mag_spin_heading0, Spin.DONE
         else:
             self.heading = float(wrap_pi(self.mag_spin_heading0 + turned))
 
     def _detect_liftoff(self, x: NavInput) -> None:
-        if not self.in_air and x.spooled and x.alt_m > LIFTOFF_M and self.mode != Mode.AUTO_LAND:
+        if not self.in_air and x.spooled and x.alt_m > LIFTOFF_M and self.mode != FlightMode.AUTO_LAND:
             self.in_air = True
 
     def _hold(self, x: NavInput, speed: float | None = None) -> Setpoint:
@@ -350,10 +366,10 @@ class Guidance(MissionExecutor):
 
     def _takeoff(self, x: NavInput) -> Setpoint:
         p = x.params
-        if self.phase == "spool":
+        if self.phase == Phase.SPOOL:
             if not x.spooled:
                 return Setpoint.hover(self.hold_ne[0], self.hold_ne[1], x.alt_m, self.heading)
-            self.phase = "climb"
+            self.phase = Phase.CLIMB
             self.hold_alt = x.alt_m
         sp = Setpoint.hover(self.hold_ne[0], self.hold_ne[1], self.takeoff_alt, self.heading,
                             climb_rate_m_s=p["MIS_TKO_SPEED"], speed_max_m_s=self._speed(p))
@@ -361,10 +377,10 @@ class Guidance(MissionExecutor):
             self.in_air = True
             self.hold_alt = self.takeoff_alt
             self.say("takeoff complete")
-            if self.after_takeoff == Mode.AUTO_MISSION:
-                self._enter(Mode.AUTO_MISSION, "run", x.t_us)
+            if self.after_takeoff == FlightMode.AUTO_MISSION:
+                self._enter(FlightMode.AUTO_MISSION, Phase.RUN, x.t_us)
             else:
-                self._enter(Mode.AUTO_LOITER, "hold", x.t_us)
+                self._enter(FlightMode.AUTO_LOITER, Phase.HOLD, x.t_us)
         return sp
 
     def _land(self, x: NavInput, level: bool = False) -> Setpoint:
@@ -380,7 +396,7 @@ class Guidance(MissionExecutor):
             elif x.t_us - self.still_since_us > TOUCHDOWN_TIME_US:
                 self.in_air = False
                 self.say("landed")
-                self.events.append(Event("disarm", "landed"))
+                self.events.append(Disarm("landed"))
                 self.still_since_us = None
         else:
             self.still_since_us = None
@@ -391,16 +407,16 @@ class Guidance(MissionExecutor):
 
     def _rtl(self, x: NavInput) -> Setpoint:
         p = x.params
-        if self.phase == "climb":
+        if self.phase == Phase.CLIMB:
             if x.alt_m >= self.hold_alt - ALT_REACHED_M:
-                self.phase, self.phase_since_us = "return", x.t_us
+                self.phase, self.phase_since_us = Phase.RETURN, x.t_us
             return self._hold(x)
-        if self.phase == "return":
+        if self.phase == Phase.RETURN:
             self.hold_ne = (0.0, 0.0)
             if math.hypot(*x.pos_ne_m) < p["NAV_ACC_RAD"]:
-                self.phase, self.phase_since_us = "wait", x.t_us
+                self.phase, self.phase_since_us = Phase.WAIT, x.t_us
             return self._hold(x)
-        if self.phase == "wait":
+        if self.phase == Phase.WAIT:
             if x.t_us - self.phase_since_us >= p["RTL_LAND_DELAY"] * 1e6:
                 self.land(x)
                 self.hold_ne = (0.0, 0.0)
@@ -410,20 +426,19 @@ class Guidance(MissionExecutor):
     def _offboard(self, x: NavInput) -> Setpoint:
         t = self.offboard
         if t is None or x.t_us - t.t_us > OFFBOARD_TIMEOUT_US:
-            if self.phase != "stale":
-                self.phase = "stale"
+            if self.phase != Phase.STALE:
+                self.phase = Phase.STALE
                 self._hold_here(x)
-                self.say("offboard setpoints stopped: holding", 4)
+                self.say("offboard setpoints stopped: holding", Severity.WARNING)
             return self._hold(x)
-        if self.phase == "stale":
+        if self.phase == Phase.STALE:
             self.say("offboard setpoints resumed")
-        self.phase = "track"
+        self.phase = Phase.TRACK
         if t.position is not None:
             if t.is_global:
                 lat, lon, alt = t.position
                 self.hold_ne = self.to_ne(lat, lon)
-                relative = t.frame in (mi.FRAME_RELATIVE, mi.mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
-                self.hold_alt = alt if relative else alt - self.home[2]
+                self.hold_alt = alt if t.relative_alt else alt - self.home[2]
             else:
                 n, e, d = t.position
                 self.hold_ne, self.hold_alt = (n, e), -d
@@ -435,8 +450,8 @@ class Guidance(MissionExecutor):
         """GPS lost: hold level attitude and altitude a moment, then land (issue 4 failsafe)."""
         if not self.gps_lost:
             self.gps_lost = True
-            self.say("GPS lost: holding level, landing", 2)
-            self._enter(Mode.AUTO_LAND, "descend", x.t_us)
+            self.say("GPS lost: holding level, landing", Severity.CRITICAL)
+            self._enter(FlightMode.AUTO_LAND, Phase.DESCEND, x.t_us)
         if self.in_air:
             return self._land(x, level=True)
         return Setpoint.altitude_hold(0.0, 0.0, 0.0, -x.params["LAND_SPEED"])

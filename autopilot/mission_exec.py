@@ -5,7 +5,8 @@ NAV_SPEED_MAX / DO_CHANGE_SPEED limit the approach), MISSION_ITEM_REACHED on
 arrival (PX4), hold for the item's time, then the next item.  DO_CHANGE_SPEED
 and DO_JUMP are consumed in the same run; NAV_LAND lands at the point,
 NAV_RETURN_TO_LAUNCH hands over to AUTO.RTL; after the last item the vehicle
-holds where it is.  Conventions of the items: :mod:`autopilot.services.mission_items`.
+holds where it is.  The items are :class:`autopilot.vehicle_types.NavItem` (the services convert
+MAVLink's mission items at the edge, :mod:`autopilot.services.vehicle_edge`).
 """
 from __future__ import annotations
 
@@ -15,18 +16,10 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from autopilot.control.controller import Setpoint
-from autopilot.services import mission_items as mi
+from autopilot.vehicle_types import Current, NavItem, NavKind, Reached
 
 if TYPE_CHECKING:
     from autopilot.guidance import NavInput
-
-
-@dataclass
-class Event:
-    kind: str            # "text", "reached", "current", "disarm", "mode"
-    text: str = ""
-    severity: int = 6    # MAV_SEVERITY_INFO
-    value: int = 0
 
 
 @dataclass
@@ -51,24 +44,25 @@ class MissionExecutor:
             if self.mission_done or not self.mission:
                 return self._hold(x)
             item = self.mission[self.seq]
-            if item.command == mi.DO_CHANGE_SPEED:
+            if item.kind == NavKind.CHANGE_SPEED:
                 speed = item.param2
                 self.cruise_m_s = speed if math.isfinite(speed) and speed > 0 else None
                 self._advance(x)
                 continue
-            if item.command == mi.DO_JUMP:
-                target, repeat = int(item.param1), int(item.param2) if math.isfinite(item.param2) else 0
+            if item.kind == NavKind.JUMP:
+                target = int(item.param1) if math.isfinite(item.param1) else -1
+                repeat = int(item.param2) if math.isfinite(item.param2) else 0
                 done = self.jumps.get(self.seq, 0)
                 if (repeat < 0 or done < repeat) and 0 <= target < len(self.mission):
                     self.jumps[self.seq] = done + 1
                     self.seq = target
                     self.leg = None
-                    self.events.append(Event("current", value=self.seq))
+                    self.events.append(Current(self.seq))
                 else:
                     self._advance(x)
                 continue
-            if item.command == mi.NAV_RETURN_TO_LAUNCH:
-                self.events.append(Event("reached", value=self.seq))
+            if item.kind == NavKind.RETURN_TO_LAUNCH:
+                self.events.append(Reached(self.seq))
                 self.mission_done = True
                 self.rtl(x)
                 return self._hold(x)
@@ -80,7 +74,7 @@ class MissionExecutor:
         dist = math.hypot(x.pos_ne_m[0] - leg.ne[0], x.pos_ne_m[1] - leg.ne[1])
         if leg.reached_us is None and dist <= leg.radius and abs(x.alt_m - leg.alt) <= max(1.0, leg.radius):
             leg.reached_us = x.t_us                     # MISSION_ITEM_REACHED on arrival (PX4), then the hold
-            self.events.append(Event("reached", value=self.seq))
+            self.events.append(Reached(self.seq))
             if leg.then_land:
                 self.mission_done = True
                 self.land(x)
@@ -89,7 +83,7 @@ class MissionExecutor:
             self._advance(x)
         return self._hold(x)
 
-    def _make_leg(self, item, x: NavInput) -> _Leg:
+    def _make_leg(self, item: NavItem, x: NavInput) -> _Leg:
         p = x.params
         ne = x.pos_ne_m
         if item.has_position() and math.isfinite(item.lat_deg) and math.isfinite(item.lon_deg):
@@ -98,12 +92,12 @@ class MissionExecutor:
         alt = self.hold_alt if alt is None else alt
         yaw = item.param4
         heading = math.radians(yaw) if math.isfinite(yaw) else self.heading
-        radius = item.param2 if item.command == mi.NAV_WAYPOINT and math.isfinite(item.param2) and item.param2 > 0 \
+        radius = item.param2 if item.kind == NavKind.WAYPOINT and math.isfinite(item.param2) and item.param2 > 0 \
             else p["NAV_ACC_RAD"]
-        hold = item.param1 if item.command in (mi.NAV_WAYPOINT, mi.NAV_LOITER_TIME) and math.isfinite(item.param1) \
+        hold = item.param1 if item.kind in (NavKind.WAYPOINT, NavKind.LOITER_TIME) and math.isfinite(item.param1) \
             else 0.0
         return _Leg(ne=ne, alt=alt, heading=heading, radius=radius, hold_us=int(max(0.0, hold) * 1e6),
-                    forever=item.command == mi.NAV_LOITER_UNLIM, then_land=item.command == mi.NAV_LAND)
+                    forever=item.kind == NavKind.LOITER_UNLIM, then_land=item.kind == NavKind.LAND)
 
     def _advance(self, x: NavInput) -> None:
         self.leg = None
@@ -112,4 +106,4 @@ class MissionExecutor:
             self.say("mission complete")
             return
         self.seq += 1
-        self.events.append(Event("current", value=self.seq))
+        self.events.append(Current(self.seq))

@@ -1,6 +1,7 @@
 """``minirotor autopilot`` / ``python -m autopilot``: the autopilot process.
 
-The I/O edge around :class:`autopilot.vehicle.Vehicle` (flight logic) and
+The I/O edge around :class:`autopilot.vehicle.Vehicle` (flight logic, reached
+through :class:`autopilot.services.vehicle_edge.VehicleEdge`) and
 :class:`autopilot.services.router.GroundServices` (ground-station protocols):
 one selector loop over the plant socket and every ground-station socket.
 
@@ -28,7 +29,6 @@ from link.sitl import add_common_options, add_link_options, ports
 
 PLANT_RESTARTED_EXIT = 3       # exit status when the plant restarted under the autopilot
 HOUSEKEEPING_S = 0.05
-MAX_STREAM_HZ = 60             # the services' tick runs at most this often in simulated time
 GCS_WALL_MIN_S = 3.0           # a GCS also has to be silent this long in wall time to count as lost
 
 
@@ -48,7 +48,7 @@ class Autopilot:
 
     def __init__(self, args):
         from autopilot.services.router import GroundServices
-        from autopilot.vehicle import Vehicle
+        from autopilot.services.vehicle_edge import VehicleEdge
 
         self.args = args
         self.system_id = 1 + args.instance
@@ -74,14 +74,15 @@ class Autopilot:
             self.close_sockets()
             raise
 
-        self.vehicle = Vehicle(rate_hz=args.rate, workdir=self.workdir)
-        self.services = GroundServices(self.vehicle, system_id=self.system_id, work_dir=self.workdir,
+        self.edge = VehicleEdge.in_work_dir(self.workdir, rate_hz=args.rate)
+        self.vehicle = self.edge.vehicle
+        self.services = GroundServices(self.edge, system_id=self.system_id, work_dir=self.workdir,
                                        params=self.vehicle.params)
         if args.signing_key:
             self.services.enable_signing(read_key(args.signing_key), allow_unsigned=args.allow_unsigned)
-        self.services.mission.subscribe(self.vehicle.set_mission)
-        self.services.mission.subscribe_current(self.vehicle.set_mission_current)
-        self.vehicle.set_mission(self.services.mission.items)
+        self.services.mission.subscribe(self.edge.set_mission)
+        self.services.mission.subscribe_current(self.edge.set_mission_current)
+        self.edge.set_mission(self.services.mission.items)
         self.links = {}
         self.tlog = TlogWriter(next_log_path(self.workdir / "logs"))
         self.log_codec = new_codec(self.system_id, 1)     # splits received datagrams into frames for the log
@@ -95,8 +96,6 @@ class Autopilot:
         self.running = True
         self.exit_code = 0
         self.t_us = 0
-        self.next_tick_us = 0
-        self.tick_us = max(1, int(1e6 / min(args.rate, MAX_STREAM_HZ)))
         self.plant_alive = False
         self.gcs_heard_wall: float | None = None
         self._gcs_hb_us: int | None = None
@@ -130,18 +129,7 @@ class Autopilot:
                 link.flush()
 
     def flush_vehicle_events(self, now_wall: float) -> None:
-        v = self.vehicle
-        out = []
-        for severity, text in v.texts:
-            out += self.services.statustext(text, severity)
-        for seq in v.current_changes:
-            out += self.services.mission_set_current(seq)
-        for seq in v.reached:
-            out += self.services.mission_item_reached(seq)
-        for command, result in v.completed:
-            out += self.services.command_complete(command, result)
-        v.texts.clear(), v.current_changes.clear(), v.reached.clear(), v.completed.clear()
-        self.send(out, now_wall)
+        self.send(self.edge.drain_events(self.services), now_wall)
 
     # ---- receiving -----------------------------------------------------------------------------
 
@@ -154,9 +142,8 @@ class Autopilot:
                     self._first_sample_wall, self._first_sample_us = now_wall, sample.t_us
                 self.t_us = sample.t_us
                 self.plant.reply(self.vehicle.on_sensor(sample, time.perf_counter))
-                if self.t_us >= self.next_tick_us:
-                    self.next_tick_us = self.t_us + self.tick_us
-                    self.send(self.services.tick(self.t_us, self.vehicle.snapshot(), transfer_us=wall_us(now_wall)),
+                if self.vehicle.report_due:          # the scheduler's telemetry task (at most 60 Hz)
+                    self.send(self.services.tick(self.t_us, self.edge.snapshot(), transfer_us=wall_us(now_wall)),
                               now_wall)
                 if self.vehicle.has_events():
                     self.flush_vehicle_events(now_wall)
@@ -218,14 +205,14 @@ class Autopilot:
         if not alive and now_wall - self._wall_heartbeat >= 1.0:
             # simulated time stands still: keep the ground stations' link alive on the wall clock
             self._wall_heartbeat = now_wall
-            snap = self.vehicle.snapshot()
+            snap = self.edge.snapshot()
             self.send([Outgoing(link_id, build(snap)) for link_id in self.links
                        for build in (telemetry.heartbeat, telemetry.sys_status)], now_wall)
         self.check_gcs(now_wall)
         if self.args.status and now_wall - self._status_wall >= 1.0:
             speedup = (self.t_us - self._status_sim) / 1e6 / (now_wall - self._status_wall)
             self._status_wall, self._status_sim = now_wall, self.t_us
-            print("STATUS " + self.vehicle.status_line() + f" | x{speedup:.1f} real time", flush=True)
+            print("STATUS " + self.vehicle.report.status_line() + f" | x{speedup:.1f} real time", flush=True)
 
     def check_gcs(self, now_wall: float) -> None:
         """GCS heartbeat loss: FS_GCS_TO of simulated time and at least GCS_WALL_MIN_S of wall time."""

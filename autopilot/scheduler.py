@@ -44,12 +44,14 @@ class Task:
 
 # The report's loops (Sec. VI): the estimator on every sample, the 4 Hz position/velocity filter
 # (Fig. 15) before the 12 Hz swash plate and heading lock (Figs. 16-17, one FlightController.run_12hz
-# so the mixer sees both) at the same tick, then the 12 Hz telemetry of the selected variables.
+# so the mixer sees both) at the same tick; then the ground-station services' tick, which paces every
+# telemetry stream (at most 60 Hz of simulated time; the process runs it, so it has no budget here).
+TELEMETRY_MAX_HZ = 60
 DEFAULT_RATE_TABLE: tuple[Task, ...] = (
     Task("estimator", 120, 0, 1500),
     Task("position_filter", 4, 1, 1000),
     Task("control", 12, 2, 2000),
-    Task("telemetry", 12, 3, 1000),
+    Task("streams", TELEMETRY_MAX_HZ, 3, 10_000),
 )
 
 
@@ -63,8 +65,10 @@ class TaskStats:
 
 
 def rate_table(pos_hz: int = 4, att_hz: int = 12, est_hz: int = DEFAULT_RATE_HZ) -> tuple[Task, ...]:
-    """The default table with the rates of the parameters CTL_POS_HZ / CTL_ATT_HZ."""
-    rates = {"estimator": est_hz, "position_filter": pos_hz, "control": att_hz, "telemetry": att_hz}
+    """The default table with the rates of the parameters CTL_POS_HZ / CTL_ATT_HZ; telemetry at the fastest
+    rate up to TELEMETRY_MAX_HZ that divides the sensor rate."""
+    tlm = max(r for r in range(1, min(TELEMETRY_MAX_HZ, int(est_hz)) + 1) if int(est_hz) % r == 0)
+    rates = {"estimator": est_hz, "position_filter": pos_hz, "control": att_hz, "streams": tlm}
     return tuple(Task(t.name, int(rates[t.name]), t.priority, t.budget_us) for t in DEFAULT_RATE_TABLE)
 
 

@@ -1,45 +1,45 @@
 """The vehicle: sensor samples in, servo commands out, on the plant's clock.
 
 On every HIL_SENSOR (:meth:`Vehicle.on_sensor`) the estimator runs; the
-scheduler's rate table then hands out the 4 Hz position/velocity filter and the
-12 Hz guidance + swash-plate/heading-lock run (report Fig. 13).  GPS samples
-update the navigation position (pymap3d, local NED at home).  The ground-station
-services talk to the vehicle only through :class:`autopilot.services.vehicle_port.VehiclePort`,
-which this class implements, and read it through :meth:`snapshot`.
+scheduler's rate table then hands out the 4 Hz position/velocity filter, the
+12 Hz guidance + swash-plate/heading-lock run (report Fig. 13) and the
+telemetry pacing (:attr:`Vehicle.report_due`).  GPS samples update the
+navigation position (pymap3d, local NED at home).
 
-No socket, no wall clock: ``timer`` (passed in by the process) only measures
-compute time for the scheduler's overrun counts.
+Collaborators, each with its own state: :class:`~autopilot.guidance.Guidance`
+(modes, missions), :class:`~autopilot.vehicle_calibration.Calibrations` (gyro,
+magnetometer, level), :class:`~autopilot.vehicle_report.Reporter` (what the
+telemetry reports), the :class:`~autopilot.control.controller.FlightController`
+and the :class:`~autopilot.scheduler.Scheduler`.
+
+The vehicle speaks the core's types (:mod:`autopilot.vehicle_types`); the
+ground-station services reach it through :class:`autopilot.services.vehicle_edge.VehicleEdge`,
+which converts MAVLink's numbers at that edge.  No socket, no wall clock:
+``timer`` (passed in by the process) only measures compute time for the
+scheduler's overrun counts.
 """
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
-from autopilot import estimation
-from autopilot.estimation.inertial_nav import InertialNav, InsGains
+from autopilot.estimation.inertial_nav import InsGains
 from autopilot.control.controller import ControlOutput, FlightController, Setpoint, setpoint_finite
 from autopilot.guidance import Guidance, NavInput
 from autopilot.scheduler import Scheduler, rate_table
-from autopilot.services import vehicle_port as vp
-from autopilot.services.modes import Mode
-from autopilot.services.params import ParamStore
-from autopilot.vehicle_calibration import SensorCalibration
-from autopilot.vehicle_report import Reporting
-from link import geo, hil
-from link.mavlink import mavlink
+from autopilot.vehicle_attitude import Attitude
+from autopilot.vehicle_calibration import Calibrations
+from autopilot.vehicle_nav import Navigation
+from autopilot.vehicle_report import Reporter
+from autopilot.vehicle_types import (ACCEPTED, Calibration, Current, Disarm, FlightMode, NavItem, OffboardTarget,
+                                     Outcome, Reached, Result, Severity, Sticks, Text)
+from link import hil
 
 MAX_TILT_ARM_RAD = math.radians(10.0)
-ALIGN_US = 3_000_000            # initial alignment: a fast gyro-compensated tilt/compass, then EST_TYPE
-ALIGN_ALPHA = 0.05              # per 120 Hz sample: tau ~0.17 s, so the first noisy sample is forgotten
-BARO_CLIMB_TAU_S = 0.5
 ESTIMATOR_INVALID_US = 500_000
 EST_INVALID_RECENT_US = 2_000_000   # pre-arm: no invalid estimator sample within this long
 FAULT_REPEAT_US = 10_000_000        # a second fault in the 12 Hz path within this long: land
 FAULT_TEXT_US = 1_000_000           # at most one fault STATUSTEXT per this long (the count goes on)
-BARO_REF_SAMPLES = 60
-ACCEPTED = vp.ACCEPTED
-DENIED = mavlink.MAV_RESULT_DENIED
-TEMP_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+DENIED, TEMP_REJECTED = Outcome.DENIED, Outcome.TEMPORARILY_REJECTED
 
 
 def _non_finite(*values) -> bool:
@@ -51,96 +51,41 @@ def _non_finite(*values) -> bool:
         return True
 
 
-def estimator_gains(est_type: int, p) -> dict:
-    """Estimator constructor arguments from the parameter table (EST_*).
+class Vehicle:
+    """See the module docstring.  ``params``: the parameter store (``values()``, ``set(name, value, save=)``,
+    ``save()``, ``subscribe(callback)``; the services' ParamStore)."""
 
-    The static solvers keep the report's 0.125 s accel/mag prefilters (Sec. III,
-    Figs. 3-6); EST_ACC_TAU / EST_MAG_TAU apply to the gyro-aided filters, which
-    the report ran with the gyro prefilter only (Sec. IV.C).
-    """
-    E = estimation.EST_TYPE
-    est_type = E(est_type)
-    if est_type == E.GYRO_TILT_COMPASS:
-        return dict(alpha=p["EST_ALPHA"], gyro_tau_s=p["EST_GYRO_TAU"], accel_tau_s=p["EST_ACC_TAU"],
-                    mag_tau_s=p["EST_MAG_TAU"])
-    if est_type == E.QUEST_PSEUDO:
-        w = p["EST_W_PSEUDO"]
-        return dict(weights=(p["EST_W_GRAV"], p["EST_W_MAG"]), pseudo_weights=(w / 2.0, w / 2.0),
-                    gyro_tau_s=p["EST_GYRO_TAU"], accel_tau_s=p["EST_ACC_TAU"], mag_tau_s=p["EST_MAG_TAU"])
-    if est_type == E.MEKF:
-        return {}
-    return dict(gyro_tau_s=p["EST_GYRO_TAU"])
-
-
-class Vehicle(SensorCalibration, Reporting):
-    """See the module docstring.  ``params`` is the parameter store (persisted in ``workdir``)."""
-
-    def __init__(self, rate_hz: float = hil.DEFAULT_RATE_HZ, workdir: str | Path | None = None,
-                 params: ParamStore | None = None):
+    def __init__(self, params, rate_hz: float = hil.DEFAULT_RATE_HZ):
         self.rate_hz = rate_hz
-        self.params = params if params is not None else (
-            ParamStore.in_work_dir(workdir) if workdir is not None else ParamStore())
+        self.params = params
         self.p = self.params.values()
         self.params.subscribe(self._param_changed)
         self.scheduler = self._make_scheduler()
         self.controller = FlightController(self.p)
         self.guidance = Guidance()
-        self.est_type = int(self.p["EST_TYPE"])
-        self.declination = 0.0
-        self.mag_ref = (1.0, 0.0, 0.0)
-        self.estimate: estimation.AttitudeEstimate | None = None
-        self.align_until_us: int | None = None
-        self.gyro_ofs = (0.0, 0.0, 0.0)        # measured at start (standing still), subtracted from the gyro
-        self._start_gyrocal()
-        self._start_alignment()
-        self.est_invalid_since: int | None = None
-        self.est_invalid_last_us: int | None = None   # the last sample the estimator flagged invalid
+        self.att = Attitude(self)
+        self.calibration = Calibrations(self)  # the gyro bias is measured at start, standing still
+        self.report = Reporter(self)
         self.faults = 0                               # exceptions / non-finite values caught in the 120 Hz path
         self._fault_us: int | None = None             # the last fault in the 12 Hz guidance path
         self._fault_text_us: int | None = None
         self.last_command = hil.ActuatorCommand(0, (0.0, 0.0, 0.0), 0.0, 0.0, False)
         self.sensor: hil.SensorSample | None = None
-        self.gps: hil.GpsSample | None = None
-        self.gps_ne: tuple[float, float] | None = None
-        self.gps_d: float = 0.0
-        self.ins = InertialNav(InsGains.from_params(self.p))    # horizontal NED position/velocity (INS_*)
-        self._ins_origin: tuple[float, float, float] | None = None
-        self.origin: tuple[float, float, float] | None = None   # lat, lon, alt AMSL of the NED origin (home)
-        self.baro_ref: float | None = None
-        self._baro_acc: list[float] = []
-        self._baro_sum, self._baro_n = 0.0, 0
-        self.alt_m = 0.0
-        self.climb_m_s = 0.0              # GPS, up +
-        self.baro_climb_m_s = 0.0         # barometric, up +
+        self.nav = Navigation(self)
         self.armed = False
         self.output: ControlOutput | None = None
         self.setpoint: Setpoint = Setpoint(armed=False)
         self.truth = None
         self.t_us = 0
         self.plant_alive = False
-        self.texts: list[tuple[int, str]] = []        # (severity, text) for STATUSTEXT
+        self.texts: list[tuple[Severity, str]] = []   # for STATUSTEXT
         self.reached: list[int] = []
         self.current_changes: list[int] = []
-        self.completed: list[tuple[int, int]] = []   # (command, MAV_RESULT) of IN_PROGRESS commands
+        self.completed = self.calibration.done        # (Calibration, Outcome) of commands answered IN_PROGRESS
         self.gcs_lost_since: int | None = None
-        self.magcal = None                            # magnetometer calibration: a MagSampleBuffer while running
-        self.magcal_spin = False                      # ... collected during the hover spin (else on the ground)
-        self.magcal_until_us: int | None = None
-        self._magcal_fit_us = 0
-        self.magcal_result = None                     # the last MagCalResult
+        self.report_due = False                       # the telemetry task was due at the last sample
 
     # ---- parameters, estimator ----------------------------------------------------------------
-
-    def _start_alignment(self) -> None:
-        """Align with a fast tilt/compass before the configured estimator takes over (PX4: "attitude not converged")."""
-        self.estimator = estimation.make_estimator(
-            estimation.EST_TYPE.GYRO_TILT_COMPASS, rate_hz=self.rate_hz, mag_ref_ned=self.mag_ref,
-            declination_rad=self.declination, alpha=ALIGN_ALPHA, gyro_tau_s=0.0)
-        self.align_until_us = None       # set from the first sample's time
-
-    def _make_estimator(self, est_type: int):
-        return estimation.make_estimator(est_type, rate_hz=self.rate_hz, mag_ref_ned=self.mag_ref,
-                                         declination_rad=self.declination, **estimator_gains(est_type, self.p))
 
     def _make_scheduler(self) -> Scheduler:
         return Scheduler(rate_table(int(self.p["CTL_POS_HZ"]), int(self.p["CTL_ATT_HZ"]), int(self.rate_hz)),
@@ -151,22 +96,10 @@ class Vehicle(SensorCalibration, Reporting):
         if name in ("CTL_POS_HZ", "CTL_ATT_HZ"):
             self._rates_changed()
         if name.startswith("INS_"):
-            self.ins.configure(InsGains.from_params(self.p))
+            self.nav.ins.configure(InsGains.from_params(self.p))
         if name.startswith("EST_"):
             est_type = int(self.p["EST_TYPE"])
-            self._switch_estimator(est_type, announce=est_type != self.est_type)
-
-    def _switch_estimator(self, est_type: int, announce: bool = True) -> None:
-        """Jolt-free switch: the new estimator starts from the current attitude and bias."""
-        if self.align_until_us != 0:      # still aligning: the new type takes over when that is done
-            self.est_type = est_type
-            return
-        new = self._make_estimator(est_type)
-        if self.estimate is not None and self.estimate.valid:
-            new.reset(self.estimate.quat, self.estimate.gyro_bias_b_rad_s)
-        if announce:
-            self.say(f"estimator {estimation.EST_TYPE(est_type).name}")
-        self.estimator, self.est_type = new, est_type
+            self.att.switch(est_type, announce=est_type != self.att.est_type)
 
     def _rates_changed(self) -> None:
         """CTL_POS_HZ / CTL_ATT_HZ: a new rate table from the next sample on; the controller, guidance
@@ -174,13 +107,13 @@ class Vehicle(SensorCalibration, Reporting):
         try:
             new = self._make_scheduler()
         except ValueError as exc:          # the store checks divisors of 120 Hz; another --rate may differ
-            self.say(f"loop rates kept: {exc}", mavlink.MAV_SEVERITY_WARNING)
+            self.say(f"loop rates kept: {exc}", Severity.WARNING)
             return
         new.stats, new.stale = self.scheduler.stats | {}, self.scheduler.stale
         self.scheduler = new
         self.say(f"loop rates {int(self.p['CTL_POS_HZ'])} / {int(self.p['CTL_ATT_HZ'])} Hz")
 
-    def say(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
+    def say(self, text: str, severity: Severity = Severity.INFO) -> None:
         self.texts.append((severity, text))
 
     def _fault(self, where: str, exc: BaseException | str) -> None:
@@ -191,7 +124,7 @@ class Vehicle(SensorCalibration, Reporting):
                 or self.t_us < self._fault_text_us:
             self._fault_text_us = self.t_us
             why = exc if isinstance(exc, str) else f"{type(exc).__name__}: {exc}"
-            self.say(f"fault in {where}: {why} ({self.faults} so far)"[:200], mavlink.MAV_SEVERITY_CRITICAL)
+            self.say(f"fault in {where}: {why} ({self.faults} so far)"[:200], Severity.CRITICAL)
 
     def has_events(self) -> bool:
         """Something for the ground stations: STATUSTEXT, mission progress, a finished command."""
@@ -204,21 +137,24 @@ class Vehicle(SensorCalibration, Reporting):
         task's last output stands (a fault in guidance drops to a safe hold, :meth:`_guide`)."""
         self.sensor, self.t_us = s, s.t_us
         try:
-            self._baro(s)
+            self.nav.baro(s.pressure_alt_m)
             due = self.scheduler.due(s.t_us)
         except Exception as exc:
             self._fault("sample", exc)
             due = ()
+        self.report_due = "streams" in due
         for name in due:
             t0 = timer() if timer else 0.0
             try:
                 if name == "estimator":
                     self._estimate(s)
                 elif name == "position_filter":
-                    pos, vel = self._nav_pos_vel()
+                    pos, vel = self.nav.pos_vel()
                     self.controller.run_4hz(s.t_us, pos, vel, self.setpoint, self.p)
                 elif name == "control":
                     self._control(s.t_us)
+                else:
+                    continue                  # "streams": the process ticks the services (report_due)
             except Exception as exc:
                 self._fault(name, exc)
             if timer:
@@ -241,43 +177,18 @@ class Vehicle(SensorCalibration, Reporting):
         self.last_command = cmd
         return cmd
 
-    def _baro(self, s: hil.SensorSample) -> None:
-        alt = s.pressure_alt_m
-        if self.baro_ref is None:
-            self._baro_acc.append(alt)
-            if len(self._baro_acc) >= BARO_REF_SAMPLES:
-                self.baro_ref = sum(self._baro_acc) / len(self._baro_acc)
-                self._baro_acc = []
-            return
-        self._baro_sum += alt - self.baro_ref
-        self._baro_n += 1
-
     def _estimate(self, s: hil.SensorSample) -> None:
-        if self.align_until_us is None:
-            self.align_until_us = s.t_us + ALIGN_US
-        elif self.align_until_us and s.t_us >= self.align_until_us and self.estimate is not None:
-            self.align_until_us = 0
-            self._switch_estimator(self.est_type, announce=False)
-        if self.magcal is not None:
-            self._magcal_step(s)
-        if self._gyrocal is not None:
-            self._gyrocal_step(s)
-        g, o = s.gyro_b_rad_s, self.gyro_ofs
+        cal = self.calibration
+        cal.step(s)
+        g, o = s.gyro_b_rad_s, cal.gyro_ofs
         try:
-            est = self.estimator.update(s.t_us, (g[0] - o[0], g[1] - o[1], g[2] - o[2]), s.accel_b_m_s2,
-                                        self._mag_corrected(s.mag_b_gauss))
+            est = self.att.step(s.t_us, (g[0] - o[0], g[1] - o[1], g[2] - o[2]), s.accel_b_m_s2,
+                                cal.mag_corrected(s.mag_b_gauss))
         except Exception as exc:              # an estimator bug: an invalid sample (the failsafe lands)
             self._fault("estimator", exc)
             est = None
-        if est is not None and est.valid:
-            self.estimate = est
-            self.est_invalid_since = None
-        else:
-            self.est_invalid_last_us = s.t_us
-            if self.est_invalid_since is None:
-                self.est_invalid_since = s.t_us
         # the INS dead-reckons on this sample (an invalid attitude: the last good NED acceleration)
-        self.ins.propagate(s.t_us, s.accel_b_m_s2, est.quat if est is not None and est.valid else None)
+        self.nav.ins.propagate(s.t_us, s.accel_b_m_s2, est.quat if est is not None else None)
 
     def on_gps(self, g: hil.GpsSample) -> None:
         """A GPS sample; like :meth:`on_sensor`, no exception leaves (a fault is counted)."""
@@ -287,40 +198,41 @@ class Vehicle(SensorCalibration, Reporting):
             self._fault("GPS", exc)
 
     def _on_gps(self, g: hil.GpsSample) -> None:
-        if not all(math.isfinite(v) for v in (g.lat_deg, g.lon_deg, g.alt_m, *g.vel_n_m_s)) \
-                or not (-90.0 <= g.lat_deg <= 90.0 and -180.0 <= g.lon_deg <= 180.0):
-            if g.fix_type >= 3:
-                self._fault("GPS", "a 3D fix with a non-finite or impossible position: sample dropped")
+        why = self.nav.on_gps(g)
+        if why == "new origin":
+            self.guidance.home = self.nav.origin
+            self.att.set_place(*self.nav.origin)     # the declination and field of this place
+        elif why:
+            self._fault("GPS", why)
             return
-        self.gps = g
-        if g.fix_type < 3:
-            return
-        if self.origin is None:
-            self.origin = (g.lat_deg, g.lon_deg, g.alt_m)
-            self.guidance.home = self.origin
-            self.declination = geo.declination_rad(g.lat_deg, g.lon_deg, g.alt_m)
-            f = geo.magnetic_field_ned_nt(g.lat_deg, g.lon_deg, g.alt_m)
-            self.mag_ref = tuple(float(v) for v in f)
-            self._start_alignment()           # again, with the declination and field of this place
-        n, e, d = geo.geodetic_to_ned(g.lat_deg, g.lon_deg, g.alt_m, *self.origin)
-        self.gps_ne, self.gps_d = (n, e), d
-        if self._ins_origin != self.origin:           # a new NED origin (first fix, set home): start again
-            self._ins_origin = self.origin
-            self.ins.reset(g.t_us, (n, e), g.vel_n_m_s[:2])
-        else:
-            self.ins.correct(g.t_us, (n, e), g.vel_n_m_s[:2])
-        self.estimator.update_gps_velocity(g.t_us, g.vel_n_m_s)
-        self.climb_m_s = -g.vel_n_m_s[2]
+        if g.fix_type >= 3:
+            self.att.estimator.update_gps_velocity(g.t_us, g.vel_n_m_s)
+
+    # the state of the collaborators that guidance, the reports and the tests read
+    estimate = property(lambda self: self.att.estimate)
+    est_invalid_since = property(lambda self: self.att.invalid_since)
+    aligned = property(lambda self: self.att.aligned)
+    origin = property(lambda self: self.nav.origin)
+    gps = property(lambda self: self.nav.gps)
+    gps_ne = property(lambda self: self.nav.gps_ne)
+    alt_m = property(lambda self: self.nav.alt_m)
+    baro_ref = property(lambda self: self.nav.baro_ref)
+
+    def gps_ok(self) -> bool:
+        return self.nav.gps_ok()
+
+    def ins_ok(self) -> bool:
+        return self.nav.ins_ok()
 
     def on_truth(self, msg) -> None:
         self.truth = msg
 
     def on_plant_link(self, alive: bool) -> None:
         if alive and not self.plant_alive and self.armed and self.guidance.in_air and self.t_us > 0:
-            self.say("plant link back: landing", mavlink.MAV_SEVERITY_WARNING)
+            self.say("plant link back: landing", Severity.WARNING)
             self.guidance.land(self._nav_input())
         elif not alive and self.plant_alive:
-            self.say("plant link lost: holding last outputs", mavlink.MAV_SEVERITY_CRITICAL)
+            self.say("plant link lost: holding last outputs", Severity.CRITICAL)
         self.plant_alive = alive
 
     def on_gcs_link(self, lost: bool) -> None:
@@ -329,72 +241,42 @@ class Vehicle(SensorCalibration, Reporting):
             self.gcs_lost_since = self.t_us
             action = int(self.p["FS_GCS_ACT"])
             if self.armed and self.guidance.in_air and action:
-                self.say("GCS lost: " + ("hover, then RTL" if action == 1 else "landing"), mavlink.MAV_SEVERITY_CRITICAL)
+                self.say("GCS lost: " + ("hover, then RTL" if action == 1 else "landing"), Severity.CRITICAL)
                 x = self._nav_input()
                 if action == 2:
                     self.guidance.land(x)
-                elif self.guidance.mode not in (Mode.AUTO_RTL, Mode.AUTO_LAND):
-                    self.guidance.set_mode(Mode.AUTO_LOITER, x)
+                elif self.guidance.mode not in (FlightMode.AUTO_RTL, FlightMode.AUTO_LAND):
+                    self.guidance.set_mode(FlightMode.AUTO_LOITER, x)
         elif not lost and self.gcs_lost_since is not None:
             self.gcs_lost_since = None
             self.say("GCS link back")
 
     # ---- the 12 Hz run -------------------------------------------------------------------------
 
-    def _gps_ok(self) -> bool:
-        """A 3D fix no older than FS_GPS_TO."""
-        g = self.gps
-        return g is not None and g.fix_type >= 3 and 0 <= self.t_us - g.t_us < self.p["FS_GPS_TO"] * 1e6
-
-    def _ins_ok(self) -> bool:
-        return bool(self.p.get("INS_ENABLE", 1)) and self.ins.valid_at(self.t_us)
-
-    def _nav_pos_vel(self):
-        """(pos NED, vel NED) for the position loop: the INS horizontally (INS_ENABLE), else the raw GPS;
-        down from the GPS.  (None, None) before the first fix."""
-        if self.gps_ne is None:
-            return None, None
-        vel = self.gps.vel_n_m_s if self.gps is not None else None
-        if self._ins_ok():
-            (n, e), (vn, ve) = self.ins.pos_ne, self.ins.vel_ne
-            return (n, e, self.gps_d), (vn, ve, vel[2] if vel is not None else 0.0)
-        return (self.gps_ne[0], self.gps_ne[1], self.gps_d), vel
-
     def _nav_input(self) -> NavInput:
         yaw = self.estimate.euler_rad[2] if self.estimate is not None else 0.0
-        gps_ok = self._gps_ok()
-        pos = (self.ins.pos_ne if self._ins_ok() else self.gps_ne) if gps_ok else None
         return NavInput(t_us=self.t_us, armed=self.armed, spooled=bool(self.output and self.output.spooled),
-                        pos_ne_m=pos, alt_m=self.alt_m,
-                        climb_m_s=self.climb_m_s if gps_ok else self.baro_climb_m_s,
+                        pos_ne_m=self.nav.position_ne(), alt_m=self.nav.alt_m, climb_m_s=self.nav.climb(),
                         yaw_rad=yaw, params=self.p,
                         collective=self.output.telemetry.get("u_col", 0.0) if self.output else 0.0)
 
     def _control(self, t_us: int) -> None:
-        if self._baro_n:
-            # the mean of the samples since the last run: the 12 Hz loop's anti-alias filter
-            alt = self._baro_sum / self._baro_n
-            self._baro_sum, self._baro_n = 0.0, 0
-            # the barometric climb rate (the report's variometer), low-passed over BARO_CLIMB_TAU_S
-            dt = 1.0 / self.p["CTL_ATT_HZ"]
-            k = dt / (BARO_CLIMB_TAU_S + dt)
-            self.baro_climb_m_s += k * ((alt - self.alt_m) / dt - self.baro_climb_m_s)
-            self.alt_m = alt
+        self.nav.baro_run(1.0 / self.p["CTL_ATT_HZ"])
         if self.estimate is None:
             return
         x = self._nav_input()
         g = self.guidance
         self.setpoint = self._guide(x)
         for ev in g.events:
-            if ev.kind == "text":
+            if isinstance(ev, Text):
                 self.say(ev.text, ev.severity)
-            elif ev.kind == "reached":
-                self.reached.append(ev.value)
-            elif ev.kind == "current":
-                self.current_changes.append(ev.value)
-            elif ev.kind == "disarm":
+            elif isinstance(ev, Reached):
+                self.reached.append(ev.seq)
+            elif isinstance(ev, Current):
+                self.current_changes.append(ev.seq)
+            elif isinstance(ev, Disarm):
                 self.armed = False
-                self.say("disarmed: " + ev.text)
+                self.say("disarmed: " + ev.why)
         g.events.clear()
         self.output = self.controller.run_12hz(t_us, self.flown_attitude(), self.alt_m, self.setpoint, self.p)
 
@@ -413,7 +295,7 @@ class Vehicle(SensorCalibration, Reporting):
             fault = f"{type(exc).__name__}: {exc}"
         repeated = self._fault_us is not None and 0 <= x.t_us - self._fault_us < FAULT_REPEAT_US
         self._fault_us = x.t_us
-        landing = repeated or g.mode == Mode.AUTO_LAND
+        landing = repeated or g.mode == FlightMode.AUTO_LAND
         self._fault(f"{g.mode.name}", fault + ("; landing" if landing else "; holding position"))
         if self.armed:
             try:
@@ -429,11 +311,11 @@ class Vehicle(SensorCalibration, Reporting):
     def _failsafes(self, x: NavInput) -> None:
         g = self.guidance
         if self.est_invalid_since is not None and x.t_us - self.est_invalid_since > ESTIMATOR_INVALID_US \
-                and self.armed and g.in_air and g.mode != Mode.AUTO_LAND:
-            self.say("estimator invalid: landing", mavlink.MAV_SEVERITY_CRITICAL)
+                and self.armed and g.in_air and g.mode != FlightMode.AUTO_LAND:
+            self.say("estimator invalid: landing", Severity.CRITICAL)
             g.land(x)
         if self.gcs_lost_since is not None and self.armed and g.in_air and int(self.p["FS_GCS_ACT"]) == 1 \
-                and g.mode == Mode.AUTO_LOITER and x.t_us - self.gcs_lost_since > self.p["FS_GCS_HOVER"] * 1e6:
+                and g.mode == FlightMode.AUTO_LOITER and x.t_us - self.gcs_lost_since > self.p["FS_GCS_HOVER"] * 1e6:
             g.rtl(x)
 
     # ---- checks ----------------------------------------------------------------------------------
@@ -442,19 +324,21 @@ class Vehicle(SensorCalibration, Reporting):
         """None when armable, else the reason (also the SYS_STATUS pre-arm bit)."""
         if not self.plant_alive and self.sensor is None:
             return "no plant link"
-        if self._gyrocal is not None:
+        cal = self.calibration
+        if cal.gyro is not None:
             return "gyro calibration running"
-        if self.gyrocal_failed:
-            return f"gyro calibration failed ({self.gyrocal_failed}): calibrate again standing still"
+        if cal.gyro_failed:
+            return f"gyro calibration failed ({cal.gyro_failed}): calibrate again standing still"
         if self.estimate is None or not self.estimate.valid:
             return "estimator not valid"
-        if self.est_invalid_last_us is not None and self.t_us - self.est_invalid_last_us < EST_INVALID_RECENT_US:
+        last = self.att.invalid_last_us
+        if last is not None and self.t_us - last < EST_INVALID_RECENT_US:
             return f"estimator flagged invalid samples in the last {EST_INVALID_RECENT_US / 1e6:g} s"
-        if self.align_until_us != 0:
+        if not self.aligned:
             return "estimator aligning"
         if self.gps is None or self.gps.fix_type < 3:
             return "GPS no 3D fix"
-        if not self._gps_ok():
+        if not self.gps_ok():
             return "GPS lost"
         if self.origin is None or not all(math.isfinite(v) for v in self.origin):
             return "no home position"
@@ -465,38 +349,38 @@ class Vehicle(SensorCalibration, Reporting):
             return "tilted"
         return None
 
-    # ---- VehiclePort -----------------------------------------------------------------------------
+    # ---- requests (the services reach them through autopilot.services.vehicle_edge) -------------
 
-    def arm(self, force: bool) -> vp.Result:
+    def flown_attitude(self):
+        """The estimate with the level trim taken off (:meth:`Calibrations.flown`)."""
+        return self.calibration.flown(self.estimate)
+
+    def arm(self, force: bool) -> Result:
         if self.armed:
             return ACCEPTED
         why = None if force else self.prearm_failure()
         if why:
             return DENIED, f"arming denied: {why}"
         self.armed = True
-        self.guidance.set_mode(self.guidance.mode if self.guidance.mode in (Mode.STABILIZED, Mode.ALTCTL)
-                               else Mode.POSCTL, self._nav_input())
+        self.guidance.set_mode(self.guidance.mode if self.guidance.mode in (FlightMode.STABILIZED, FlightMode.ALTCTL)
+                               else FlightMode.POSCTL, self._nav_input())
         self.say("armed")
         return ACCEPTED
 
-    def disarm(self, force: bool) -> vp.Result:
+    def disarm(self, force: bool) -> Result:
         if self.armed and self.guidance.in_air and not force:
             return DENIED, "disarm denied: in the air"
         self.armed = False
         self.say("disarmed")
         return ACCEPTED
 
-    def _guided(self, why: str | None) -> vp.Result:
+    def _guided(self, why: str | None) -> Result:
         return ACCEPTED if why is None else (DENIED, why)
 
-    def set_mode(self, custom_mode: int) -> vp.Result:
-        try:
-            mode = Mode(custom_mode)
-        except ValueError:
-            return DENIED, "unknown mode"
+    def set_mode(self, mode: FlightMode) -> Result:
         return self._guided(self.guidance.set_mode(mode, self._nav_input()))
 
-    def takeoff(self, alt_amsl_m: float | None) -> vp.Result:
+    def takeoff(self, alt_amsl_m: float | None) -> Result:
         if _non_finite(alt_amsl_m):
             return DENIED, "takeoff denied: non-finite altitude"
         alt_rel = None
@@ -504,18 +388,18 @@ class Vehicle(SensorCalibration, Reporting):
             alt_rel = alt_amsl_m - self.origin[2]
         return self._guided(self.guidance.takeoff(alt_rel, self._nav_input()))
 
-    def land(self) -> vp.Result:
+    def land(self) -> Result:
         if not self.armed:
             return DENIED, "land denied: not armed"
         return self._guided(self.guidance.land(self._nav_input()))
 
-    def rtl(self) -> vp.Result:
+    def rtl(self) -> Result:
         return self._guided(self.guidance.rtl(self._nav_input()))
 
-    def mission_start(self, first: int, last: int | None) -> vp.Result:
+    def mission_start(self, first: int, last: int | None) -> Result:
         return self._guided(self.guidance.mission_start(first, self._nav_input()))
 
-    def reposition(self, lat_deg, lon_deg, alt_amsl_m, yaw_rad, speed_m_s, hold_mode) -> vp.Result:
+    def reposition(self, lat_deg, lon_deg, alt_amsl_m, yaw_rad, speed_m_s, hold_mode) -> Result:
         if self.origin is None:
             return DENIED, "reposition denied: no home"
         if _non_finite(lat_deg, lon_deg, alt_amsl_m, yaw_rad, speed_m_s):
@@ -524,7 +408,7 @@ class Vehicle(SensorCalibration, Reporting):
         alt = None if alt_amsl_m is None else alt_amsl_m - self.origin[2]
         return self._guided(self.guidance.reposition(ne, alt, yaw_rad, speed_m_s, self._nav_input()))
 
-    def set_home(self, lat_deg, lon_deg, alt_amsl_m) -> vp.Result:
+    def set_home(self, lat_deg, lon_deg, alt_amsl_m) -> Result:
         if self.origin is None:
             return TEMP_REJECTED, "set home: no GPS fix yet"
         if lat_deg is None:
@@ -535,50 +419,39 @@ class Vehicle(SensorCalibration, Reporting):
             return DENIED, "set home denied: a non-finite value"
         if self.armed:
             return DENIED, "set home denied while armed"
-        alt = self.origin[2] if alt_amsl_m is None else alt_amsl_m
-        self.origin = (lat_deg, lon_deg, alt)
+        self.nav.set_home(lat_deg, lon_deg, self.origin[2] if alt_amsl_m is None else alt_amsl_m)
         self.guidance.home = self.origin
-        if self.gps is not None:
-            self._on_gps(self.gps)
         return ACCEPTED
 
-    def change_speed(self, speed_m_s, ground) -> vp.Result:
+    def change_speed(self, speed_m_s, ground) -> Result:
         if _non_finite(speed_m_s):
             return DENIED, "change speed denied: non-finite speed"
         self.guidance.cruise_m_s = speed_m_s if speed_m_s and speed_m_s > 0 else None
         return ACCEPTED
 
-    def calibrate(self, kind) -> vp.Result:
-        if kind == vp.Calibration.MAG:
-            return self._magcal_start()
-        if self.armed:
-            return DENIED, "calibration denied: armed"
-        if kind == vp.Calibration.BARO:
-            self.baro_ref, self._baro_acc = None, []
+    def calibrate(self, kind: Calibration) -> Result:
+        if kind == Calibration.BARO:
+            if self.armed:
+                return DENIED, "calibration denied: armed"
+            self.nav.recalibrate_baro()
             self.say("baro calibration: collecting")
             return ACCEPTED
-        if kind == vp.Calibration.GYRO:
-            return self._gyrocal_command()
-        if kind == vp.Calibration.LEVEL:
-            return self._level_calibrate()
-        return mavlink.MAV_RESULT_UNSUPPORTED, f"{kind.value} calibration not supported"
+        return self.calibration.start(kind)
 
-    def reboot(self, shutdown: bool) -> vp.Result:
+    def reboot(self, shutdown: bool) -> Result:
         if self.armed:
             return DENIED, "reboot denied: armed"
-        return mavlink.MAV_RESULT_UNSUPPORTED, "reboot not supported in SITL"
+        return Outcome.UNSUPPORTED, "reboot not supported in SITL"
 
-    def manual_control(self, mc) -> None:
-        self.guidance.manual = mc
+    def sticks(self, sticks: Sticks) -> None:
+        """Stick input from any link (MANUAL_CONTROL, RC override): STABILIZED, ALTCTL, POSCTL."""
+        self.guidance.manual = sticks
 
-    def rc_override(self, rc) -> None:
-        """RC_CHANNELS_OVERRIDE is decoded by the services and ignored: MANUAL_CONTROL is this vehicle's
-        stick input (STABILIZED, ALTCTL, POSCTL)."""
-
-    def position_target(self, target) -> None:
+    def offboard(self, target: OffboardTarget) -> None:
+        """An offboard setpoint; the vehicle holds when they stop coming."""
         self.guidance.offboard = target
 
-    def set_mission(self, items) -> None:
+    def set_mission(self, items: tuple[NavItem, ...]) -> None:
         """A complete new mission (also in flight): keep flying from the same index where it exists."""
         self.guidance.set_mission(items, self.t_us)
         if items:

@@ -1,6 +1,10 @@
-"""What the vehicle reports: the telemetry snapshot, the landed state, the status line.
+"""What the vehicle reports: the telemetry fields, the landed state, the status line.
 
-A mixin of :class:`autopilot.vehicle.Vehicle`; everything here only reads its state.
+A collaborator of :class:`autopilot.vehicle.Vehicle` that only reads it.
+:meth:`Reporter.fields` gives the keyword arguments of the services'
+``VehicleSnapshot`` in the core's own types (``mode``, ``health``, ``landed``,
+``mission_complete``); the edge (:mod:`autopilot.services.vehicle_edge`) turns
+those into MAVLink's numbers.
 """
 from __future__ import annotations
 
@@ -8,39 +12,41 @@ import math
 
 from autopilot import estimation
 from autopilot.control.controller import telemetry_selection
-from autopilot.services import vehicle_port as vp
-from autopilot.services.modes import Mode
+from autopilot.vehicle_types import FlightMode, Health, Landed
 from link import geo
-from link.mavlink import mavlink
 
 GEODETIC_EVERY_US = 50_000
 
 
-class Reporting:
-    _geodetic_cache = (None, None, None)    # (t_us // GEODETIC_EVERY_US, lat, lon)
+class Reporter:
+    def __init__(self, vehicle):
+        self.v = vehicle
+        self._geodetic_cache = (None, None, None)    # (t_us // GEODETIC_EVERY_US, lat, lon)
 
     def _geodetic_of(self, n_m: float, e_m: float) -> tuple[float, float]:
         """lat/lon of a local NED point (pymap3d), recomputed at most every GEODETIC_EVERY_US of sim time:
         the snapshot is built at up to 60 Hz, GLOBAL_POSITION_INT goes out at 5 Hz."""
-        slot = self.t_us // GEODETIC_EVERY_US
+        slot = self.v.t_us // GEODETIC_EVERY_US
         if self._geodetic_cache[0] != slot:
-            lat, lon, _ = geo.ned_to_geodetic(n_m, e_m, 0.0, *self.origin)
+            lat, lon, _ = geo.ned_to_geodetic(n_m, e_m, 0.0, *self.v.origin)
             self._geodetic_cache = (slot, lat, lon)
         return self._geodetic_cache[1], self._geodetic_cache[2]
 
-    def landed_state(self) -> int:
-        g = self.guidance
-        if not self.armed or not g.in_air:
-            if self.armed and g.mode == Mode.AUTO_TAKEOFF:
-                return mavlink.MAV_LANDED_STATE_TAKEOFF
-            return mavlink.MAV_LANDED_STATE_ON_GROUND
-        if g.mode == Mode.AUTO_LAND:
-            return mavlink.MAV_LANDED_STATE_LANDING
-        return mavlink.MAV_LANDED_STATE_IN_AIR
+    def landed(self) -> Landed:
+        v = self.v
+        g = v.guidance
+        if not v.armed or not g.in_air:
+            if v.armed and g.mode == FlightMode.AUTO_TAKEOFF:
+                return Landed.TAKEOFF
+            return Landed.ON_GROUND
+        if g.mode == FlightMode.AUTO_LAND:
+            return Landed.LANDING
+        return Landed.IN_AIR
 
-    def snapshot(self) -> vp.VehicleSnapshot:
-        """Everything the telemetry streams report, now (see VehicleSnapshot)."""
-        g, e, s, gps = self.guidance, self.flown_attitude(), self.sensor, self.gps
+    def fields(self) -> dict:
+        """Everything the telemetry streams report, now (the VehicleSnapshot fields, core-typed)."""
+        v = self.v
+        g, e, s, gps = v.guidance, v.flown_attitude(), v.sensor, v.gps
         kw = {}
         if e is not None:
             kw.update(roll_rad=e.euler_rad[0], pitch_rad=e.euler_rad[1], yaw_rad=e.euler_rad[2], q_xyzw=e.quat,
@@ -54,45 +60,43 @@ class Reporting:
             kw.update(gps_fix_type=gps.fix_type, gps_satellites=gps.satellites, gps_lat_deg=gps.lat_deg,
                       gps_lon_deg=gps.lon_deg, gps_alt_amsl_m=gps.alt_m, gps_eph_m=gps.eph_m, gps_epv_m=gps.epv_m,
                       gps_vel_ned_m_s=gps.vel_n_m_s, vel_ned_m_s=gps.vel_n_m_s)
-        if self.origin is not None:
+        if v.origin is not None:
             # horizontal position/velocity: the INS (INS_ENABLE) or the GPS fix (the report's position
             # source); altitude the barometer
-            n, ea = self.gps_ne or (0.0, 0.0)
-            lat, lon = (gps.lat_deg, gps.lon_deg) if self.gps_ne else self.origin[:2]
-            if self.gps_ne and self._ins_ok():
-                (n, ea), (vn, ve) = self.ins.pos_ne, self.ins.vel_ne
+            n, ea = v.gps_ne or (0.0, 0.0)
+            lat, lon = (gps.lat_deg, gps.lon_deg) if v.gps_ne else v.origin[:2]
+            if v.gps_ne and v.ins_ok():
+                (n, ea), (vn, ve) = v.nav.ins.pos_ne, v.nav.ins.vel_ne
                 lat, lon = self._geodetic_of(n, ea)
                 kw["vel_ned_m_s"] = (vn, ve, gps.vel_n_m_s[2])
-            kw.update(lat_deg=lat, lon_deg=lon, alt_amsl_m=self.origin[2] + self.alt_m, pos_ned_m=(n, ea, -self.alt_m),
-                      home_lat_deg=self.origin[0], home_lon_deg=self.origin[1], home_alt_amsl_m=self.origin[2])
-        o = self.output
+            kw.update(lat_deg=lat, lon_deg=lon, alt_amsl_m=v.origin[2] + v.alt_m, pos_ned_m=(n, ea, -v.alt_m),
+                      home_lat_deg=v.origin[0], home_lon_deg=v.origin[1], home_alt_amsl_m=v.origin[2])
+        o = v.output
         if o is not None:
-            pwm = lambda v: int(round(1500 + 500 * max(-1.0, min(1.0, v))))  # noqa: E731
-            thr = o.throttle if self.armed else 0.0
+            pwm = lambda x: int(round(1500 + 500 * max(-1.0, min(1.0, x))))  # noqa: E731
+            thr = o.throttle if v.armed else 0.0
             kw.update(servo_us=(pwm(o.swash[0]), pwm(o.swash[1]), int(round(1000 + 1000 * thr)), pwm(o.tail),
                                 0, pwm(o.swash[2]), 0, 0),
                       throttle_pct=100.0 * thr,
-                      control_vars=tuple(telemetry_selection(o.telemetry, int(self.p["TLM_NVF_SEL"])).items()))
-        failing = self.prearm_failure()
-        sched = self.scheduler.summary()
-        gps_ok = self._gps_ok()
-        return vp.VehicleSnapshot(
-            t_us=self.t_us, armed=self.armed, custom_mode=int(g.mode),
-            system_status=(mavlink.MAV_STATE_CRITICAL if self.armed and (g.gps_lost or self.gcs_lost_since)
-                           else mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY),
-            landed_state=self.landed_state(), gps_ok=gps_ok,
-            estimator_ok=e is not None and self.est_invalid_since is None,
-            prearm_ok=self.armed or failing is None,      # the checks are for arming; once armed they passed
-            mission_state=mavlink.MISSION_STATE_COMPLETE if g.mission_done and g.mission else None,
+                      control_vars=tuple(telemetry_selection(o.telemetry, int(v.p["TLM_NVF_SEL"])).items()))
+        failing = v.prearm_failure()
+        sched = v.scheduler.summary()
+        return dict(
+            kw, t_us=v.t_us, armed=v.armed, mode=g.mode,
+            health=(Health.CRITICAL if v.armed and (g.gps_lost or v.gcs_lost_since)
+                    else Health.ACTIVE if v.armed else Health.STANDBY),
+            landed=self.landed(), gps_ok=v.gps_ok(),
+            estimator_ok=e is not None and v.est_invalid_since is None,
+            prearm_ok=v.armed or failing is None,      # the checks are for arming; once armed they passed
+            mission_complete=bool(g.mission_done and g.mission),
             sched_slips=sum(t["slips"] for t in sched.values()),
-            sched_overruns=sum(t["overruns"] for t in sched.values()), core_faults=self.faults,
-            sim_state=self.truth, **kw)
+            sched_overruns=sum(t["overruns"] for t in sched.values()), core_faults=v.faults,
+            sim_state=v.truth)
 
     def status_line(self) -> str:
-        g = self.guidance
-        err = (f"{math.hypot(self.gps_ne[0] - g.hold_ne[0], self.gps_ne[1] - g.hold_ne[1]):5.2f} m"
-               if self.gps_ne else "no GPS ")
-        return (f"{g.mode.name:<12} {'ARMED' if self.armed else 'disarmed':<8} alt {self.alt_m:6.2f} m  "
-                f"pos err {err}  est {estimation.EST_TYPE(self.est_type).name}  t {self.t_us / 1e6:7.1f} s")
-
-
+        v = self.v
+        g = v.guidance
+        err = (f"{math.hypot(v.gps_ne[0] - g.hold_ne[0], v.gps_ne[1] - g.hold_ne[1]):5.2f} m"
+               if v.gps_ne else "no GPS ")
+        return (f"{g.mode.name:<12} {'ARMED' if v.armed else 'disarmed':<8} alt {v.alt_m:6.2f} m  "
+                f"pos err {err}  est {estimation.EST_TYPE(v.att.est_type).name}  t {v.t_us / 1e6:7.1f} s")

@@ -10,7 +10,7 @@ def test_three_seconds_of_120_hz_samples():
     for k in range(1, 361):
         s.due(sample_time_us(k, 120))
     runs = {n: st.runs for n, st in s.stats.items()}
-    assert runs == {"estimator": 360, "position_filter": 12, "control": 36, "telemetry": 36}
+    assert runs == {"estimator": 360, "position_filter": 12, "control": 36, "streams": 180}
     assert all(st.slips == 0 for st in s.stats.values())
 
 
@@ -31,7 +31,7 @@ def test_priority_order_within_a_tick():
     s = Scheduler()
     for k in range(1, 30):
         s.due(sample_time_us(k, 120))
-    assert s.due(sample_time_us(30, 120)) == ["estimator", "position_filter", "control", "telemetry"]
+    assert s.due(sample_time_us(30, 120)) == ["estimator", "position_filter", "control", "streams"]
 
 
 def test_refuses_a_rate_that_does_not_divide_the_base():

@@ -388,10 +388,10 @@ def fly_vehicle(seed: int = 1, arm_at_s: float = 5.0, heading_deg: float = -142.
     """
     import tempfile
 
-    from autopilot.vehicle import Vehicle
+    from autopilot.services.vehicle_edge import VehicleEdge
     from plant.model import Helicopter
 
-    v = Vehicle(rate_hz=120, workdir=tempfile.mkdtemp())
+    v = VehicleEdge.in_work_dir(tempfile.mkdtemp(), rate_hz=120).vehicle
     for k, x in (params or {}).items():
         assert v.params.set(k, x)[1] is None, k
     if est_type is not None:

@@ -105,9 +105,9 @@ def test_sample_buffer_decimates_and_fits():
 # ---- the vehicle's calibration on the ground (in-process Vehicle, synthetic HIL samples) ----------------
 
 def _vehicle(tmp_path):
-    from autopilot.vehicle import Vehicle
+    from autopilot.services.vehicle_edge import VehicleEdge
     from link import hil
-    v = Vehicle(workdir=tmp_path)
+    v = VehicleEdge.in_work_dir(tmp_path).vehicle
     lat, lon, alt, _ = geo.DEFAULT_HOME
     v.on_gps(hil.GpsSample(0, 3, lat, lon, alt, 0.5, 1.0, (0.0, 0.0, 0.0), 10))
     return v
@@ -133,39 +133,38 @@ def _turn(v, t0_us, seconds, yaw_rate_deg_s, yaw0=-2.5, tilt_deg=2.0, seed=7):
 
 def test_vehicle_ground_calibration_rotated_by_hand(tmp_path):
     from autopilot.services.params import ParamStore
-    from autopilot.services.vehicle_port import Calibration
-    from link.mavlink import mavlink
+    from autopilot.services.vehicle_edge import VehicleEdge
+    from autopilot.vehicle_types import Calibration, Outcome
     v = _vehicle(tmp_path)
     t, _ = _turn(v, 1_000_000, 4.0, 0.0)
     code, text = v.calibrate(Calibration.MAG)
-    assert code == mavlink.MAV_RESULT_IN_PROGRESS and "rotate" in text
-    assert v.calibrate(Calibration.MAG)[0] == mavlink.MAV_RESULT_IN_PROGRESS     # a repeat does not restart it
+    assert code == Outcome.IN_PROGRESS and "rotate" in text
+    assert v.calibrate(Calibration.MAG)[0] == Outcome.IN_PROGRESS     # a repeat does not restart it
     t, yaw = _turn(v, t + 8333, 16.0, 30.0)
     done = [s for _, s in v.texts if s.startswith("mag calibration done")]
     assert done, v.texts
     ofs = [v.params[n] for n in ("MAG_OFS_X", "MAG_OFS_Y", "MAG_OFS_Z")]
     assert np.linalg.norm(np.subtract(ofs, HARD_IRON)) < 0.003, ofs
-    assert v.magcal is None
+    assert v.calibration.magcal is None
     t, yaw = _turn(v, t + 8333, 4.0, 0.0, yaw + math.radians(30 / 120))    # re-aligned with the corrected field
-    assert v.align_until_us == 0
+    assert v.aligned
     assert abs(math.degrees(math.remainder(v.estimate.euler_rad[2] - yaw, math.tau))) < 1.0
     stored = ParamStore.in_work_dir(tmp_path)                        # persisted
     assert np.allclose([stored[n] for n in ("MAG_OFS_X", "MAG_OFS_Y", "MAG_OFS_Z")], ofs)
     # the estimator sees the corrected field; the raw field stays in the snapshot
     raw = v.sensor.mag_b_gauss
-    assert np.allclose(v._mag_corrected(raw), np.subtract(raw, ofs))
-    assert v.snapshot().mag_b_gauss == raw
+    assert np.allclose(v.calibration.mag_corrected(raw), np.subtract(raw, ofs))
+    assert VehicleEdge(v).snapshot().mag_b_gauss == raw
 
 
 def test_vehicle_ground_calibration_without_rotation_fails_with_advice(tmp_path):
-    from autopilot.services.vehicle_port import Calibration
-    from link.mavlink import mavlink
+    from autopilot.vehicle_types import Calibration, Outcome
     v = _vehicle(tmp_path)
     t, _ = _turn(v, 1_000_000, 1.0, 0.0)
-    assert v.calibrate(Calibration.MAG)[0] == mavlink.MAV_RESULT_IN_PROGRESS
+    assert v.calibrate(Calibration.MAG)[0] == Outcome.IN_PROGRESS
     _turn(v, t + 8333, 61.0, 0.0)
     failed = [s for _, s in v.texts if s.startswith("mag calibration failed")]
     assert failed and "rotate the vehicle through 360 deg" in failed[0] and "hover" in failed[0], v.texts
-    assert v.magcal is None and v.params["MAG_OFS_X"] == 0.0
+    assert v.calibration.magcal is None and v.params["MAG_OFS_X"] == 0.0
     v.armed = True                                                   # armed on the ground: no spin possible
-    assert v.calibrate(Calibration.MAG)[0] == mavlink.MAV_RESULT_DENIED
+    assert v.calibrate(Calibration.MAG)[0] == Outcome.DENIED

@@ -7,8 +7,8 @@ assert on all of them.
 """
 import math
 
-from autopilot.services.modes import Mode
-from autopilot.vehicle import Vehicle
+from autopilot.services.vehicle_edge import VehicleEdge
+from autopilot.vehicle_types import FlightMode, Outcome
 from link import hil
 from plant.model import Helicopter
 
@@ -18,10 +18,12 @@ RATE = 120
 class Flight:
     """``Flight(workdir)``: the vehicle on the ground at home; ``run(seconds)``, ``take_off()`` (to AUTO.LOITER
     at MIS_TAKEOFF_ALT, then 5 s of hover); ``gps = False`` cuts the fixes, ``corrupt = True`` makes every
-    IMU sample NaN.  A plant crash fails the test at once."""
+    IMU sample NaN.  A plant crash fails the test at once.  ``v`` is the core vehicle, ``edge`` the services'
+    view of it."""
 
     def __init__(self, tmp_path, seed=3):
-        self.v = Vehicle(rate_hz=RATE, workdir=tmp_path)
+        self.edge = VehicleEdge.in_work_dir(tmp_path, rate_hz=RATE)    # the services' view (MAVLink codes)
+        self.v = self.edge.vehicle
         self.h = Helicopter(sensors="typical", seed=seed, rate_hz=RATE)
         self.h.reset_on_ground()
         self.queue = [hil.INITIAL_COMMAND] * hil.DEFAULT_LATENCY_SAMPLES
@@ -53,13 +55,13 @@ class Flight:
     def take_off(self):
         self.run(6.0)
         assert self.v.prearm_failure() is None
-        assert self.v.arm(False)[0] == 0
-        assert self.v.takeoff(None)[0] == 0
+        assert self.v.arm(False)[0] == Outcome.ACCEPTED
+        assert self.v.takeoff(None)[0] == Outcome.ACCEPTED
         for _ in range(60 * 12):
             self.run(1 / 12)
-            if self.v.guidance.mode == Mode.AUTO_LOITER:
+            if self.v.guidance.mode == FlightMode.AUTO_LOITER:
                 break
-        assert self.v.guidance.mode == Mode.AUTO_LOITER
+        assert self.v.guidance.mode == FlightMode.AUTO_LOITER
         self.run(5.0)
 
 

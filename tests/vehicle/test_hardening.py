@@ -10,13 +10,11 @@ import pytest
 from autopilot.control.controller import FlightController, Setpoint
 from autopilot.control.heading import HeadingGains, HeadingState, heading_step
 from autopilot.services import telemetry
-from autopilot.services.modes import Mode
 from autopilot.services.params import ParamStore
-from autopilot.services.vehicle_port import Calibration
-from link import geo
+from autopilot.vehicle_types import Calibration, FlightMode as Mode, Outcome
 from tests.vehicle.flight import RATE, Flight
 
-ACCEPTED, DENIED, FAILED = 0, 2, 4            # MAV_RESULT
+ACCEPTED, DENIED, FAILED = Outcome.ACCEPTED, Outcome.DENIED, Outcome.FAILED
 
 
 def test_heading_lock_holds_its_output_on_an_infinite_target():
@@ -75,7 +73,7 @@ def test_a_fault_in_the_mode_drops_to_a_hover_then_lands_if_it_repeats(tmp_path)
     assert v.guidance.mode == Mode.AUTO_LOITER and math.isfinite(v.guidance.heading)
     assert any("fault in AUTO_LOITER: non-finite setpoint; holding position" in t for t in f.texts())
     assert f.outputs_finite()
-    assert telemetry.sys_status(v.snapshot()).errors_count3 == v.faults       # SYS_STATUS reports it
+    assert telemetry.sys_status(f.edge.snapshot()).errors_count3 == v.faults       # SYS_STATUS reports it
     alt0 = v.alt_m
     f.run(3.0)
     assert abs(v.alt_m - alt0) < 1.0 and v.guidance.mode == Mode.AUTO_LOITER   # hovering in place
@@ -115,7 +113,7 @@ def test_an_exception_in_the_estimator_is_counted_and_the_outputs_stay(tmp_path,
     class Broken:
         def update(self, *a):
             raise RuntimeError("estimator bug")
-    f.v.estimator = Broken()
+    f.v.att.estimator = Broken()
     f.commands.clear()
     f.run(1.0)
     assert f.v.faults >= RATE and f.outputs_finite()
@@ -168,9 +166,9 @@ def test_level_calibration_stores_a_persisted_trim_that_the_controller_flies(tmp
     e, flown = f.v.estimate, f.v.flown_attitude()
     assert flown.euler_rad[0] == pytest.approx(e.euler_rad[0] - f.v.p["AHRS_TRIM_X"])
     assert flown.euler_rad[1] == pytest.approx(e.euler_rad[1] - f.v.p["AHRS_TRIM_Y"])
-    assert f.v.snapshot().roll_rad == flown.euler_rad[0]
+    assert f.edge.snapshot().roll_rad == flown.euler_rad[0]
     # a vehicle standing 15 deg off level is not calibrated level
-    f.v.estimate = e.__class__(**{**{k: getattr(e, k) for k in e.__dataclass_fields__},
+    f.v.att.estimate = e.__class__(**{**{k: getattr(e, k) for k in e.__dataclass_fields__},
                                   "euler_rad": (math.radians(15), 0.0, 0.0)})
     result, reason = f.v.calibrate(Calibration.LEVEL)
     assert result == FAILED and "not standing level" in reason
