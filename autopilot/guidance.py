@@ -51,6 +51,8 @@ MANUAL_TIMEOUT_US = 1_000_000
 MAG_SPIN_RATE_RAD_S = math.radians(30.0)    # magnetometer calibration spin: the heading target turns this fast ...
 MAG_SPIN_ANGLE_RAD = math.radians(400.0)    # ... through this angle, then returns to the heading before the spin
 MAG_SPIN_MODES = (FlightMode.AUTO_LOITER, FlightMode.POSCTL)
+NEEDS_POSITION = (FlightMode.POSCTL, FlightMode.AUTO_LOITER, FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL,
+                  FlightMode.OFFBOARD)
 
 
 class Phase(Enum):
@@ -128,7 +130,7 @@ class Guidance(MissionExecutor):
     def _speed(self, p) -> float:
         return self.cruise_m_s if self.cruise_m_s else p["NAV_SPEED_MAX"]
 
-    def _enter(self, mode: FlightMode, phase: str, t_us: int) -> None:
+    def _enter(self, mode: FlightMode, phase: "Phase", t_us: int) -> None:
         if mode != self.mode:
             self.events.append(ModeChanged(mode))
         self.mode, self.phase, self.phase_since_us = mode, phase, t_us
@@ -155,8 +157,7 @@ class Guidance(MissionExecutor):
 
     def set_mode(self, mode: FlightMode, x: NavInput) -> str | None:
         """Switch mode; None if accepted, else the reason."""
-        if mode in (FlightMode.POSCTL, FlightMode.AUTO_LOITER, FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL, FlightMode.OFFBOARD) \
-                and x.pos_ne_m is None:
+        if mode in NEEDS_POSITION and x.pos_ne_m is None:
             return f"{mode.name} needs a GPS position"
         if mode == FlightMode.OFFBOARD and (self.offboard is None or x.t_us - self.offboard.t_us > OFFBOARD_TIMEOUT_US):
             return "OFFBOARD needs a setpoint stream first"

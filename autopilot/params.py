@@ -16,6 +16,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from autopilot.estimation.types import EST_TYPE
+from link.units import FT_M
+
 
 @dataclass(frozen=True, slots=True)
 class ParamDef:
@@ -49,12 +52,12 @@ class ParamDef:
         return None
 
 
-_FT = 0.3048   # metres per foot (link.units.FT_M), for the report's figures below
+_FT = FT_M          # metres per foot, for the report's figures below
 _SENSOR_HZ = 120   # link.hil.DEFAULT_RATE_HZ: the loop rates must divide it
 
-# Estimator names, the values of EST_TYPE (interfaces.md 8 names them in lower case).
-EST_TYPES = ("TILT_COMPASS", "TRIAD", "Q_METHOD", "QUEST", "QUEST_PSEUDO", "GYRO_TILT_COMPASS", "MEKF")
-TILT_COMPASS, TRIAD, Q_METHOD, QUEST, QUEST_PSEUDO, GYRO_TILT_COMPASS, MEKF = range(7)
+# Estimator names, the values of EST_TYPE (the one enum: autopilot.estimation.types.EST_TYPE).
+EST_TYPES = tuple(t.name for t in EST_TYPE)
+TILT_COMPASS, TRIAD, Q_METHOD, QUEST, QUEST_PSEUDO, GYRO_TILT_COMPASS, MEKF = (int(t) for t in EST_TYPE)
 
 
 def _servo(ch: int) -> tuple[ParamDef, ...]:
@@ -73,8 +76,8 @@ def _servo(ch: int) -> tuple[ParamDef, ...]:
 PARAMS: tuple[ParamDef, ...] = (
     # ---- estimator (report Secs. III-IV)
     ParamDef("EST_TYPE", GYRO_TILT_COMPASS, 0, 6, "",
-             "attitude estimator: 0 TILT_COMPASS, 1 TRIAD, 2 Q_METHOD, 3 QUEST, 4 QUEST_PSEUDO, "
-             "5 GYRO_TILT_COMPASS, 6 MEKF (beyond the report); switchable in flight",
+             "attitude estimator: " + ", ".join(f"{int(t)} {t.name}" for t in EST_TYPE)
+             + " (beyond the report); switchable in flight",
              "gyro-compensated tilt sensor and compass", "Sec. VI.D", integer=True),
     ParamDef("EST_ALPHA", 0.004, 0.0, 1.0, "",
              "gyro-compensated tilt/compass measurement weight per 120 Hz sample (0.004: tau 2 s; the report's "

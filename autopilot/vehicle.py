@@ -109,7 +109,8 @@ class Vehicle:
         except ValueError as exc:          # the store checks divisors of 120 Hz; another --rate may differ
             self.say(f"loop rates kept: {exc}", Severity.WARNING)
             return
-        new.stats, new.stale = self.scheduler.stats | {}, self.scheduler.stale
+        old = self.scheduler
+        new.stats, new.stale, new.last_tick = old.stats, old.stale, old.last_tick    # the counts go on
         self.scheduler = new
         self.say(f"loop rates {int(self.p['CTL_POS_HZ'])} / {int(self.p['CTL_ATT_HZ'])} Hz")
 

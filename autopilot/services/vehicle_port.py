@@ -1,7 +1,8 @@
 """The boundary between the ground-station services and the vehicle: what they ask of it, what it tells them.
 
-The integrator implements :class:`VehiclePort` (the flight modes, arming,
-navigation) and fills a :class:`VehicleSnapshot` for every telemetry tick.
+:class:`autopilot.services.vehicle_edge.VehicleEdge` implements
+:class:`VehiclePort` (the flight modes, arming, navigation) over the flight
+core's Vehicle and fills a :class:`VehicleSnapshot` for every telemetry tick.
 Services never reach into the vehicle otherwise.
 
 Every command method returns ``(mav_result, reason)``: a ``MAV_RESULT`` value

@@ -45,3 +45,49 @@ def test_a_restarted_plant_stops_the_autopilot_with_a_clear_message():
         assert any("plant restarted" in s.text for s in v.statustexts)
         ap_log = (run.workdir / "autopilot.log").read_text(errors="replace")
         assert "autopilot: plant restarted (its clock went back from" in ap_log
+
+
+def test_the_plant_link_tells_a_restart_from_a_re_sent_sample():
+    """A sample from before the cached replies is a new plant; a re-sent one gets its cached reply."""
+    import select
+    import socket
+
+    from autopilot.io.plant_link import PlantLink
+    from link import hil
+    from link.mavlink import new_codec
+
+    plant = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    plant.bind(("127.0.0.1", 0))
+    plant.settimeout(2.0)
+    link = PlantLink(plant.getsockname(), 1)
+    codec = new_codec(1, 25)
+
+    def sample(k):
+        s = hil.SensorSample(hil.sample_time_us(k, 120), (0.0, 0.0, -9.8), (0.0, 0.0, 0.0), (0.2, 0.0, 0.4),
+                             1013.0, 0.0, 0.0, 15.0, 0)
+        return hil.encode_sensor(s).pack(codec)
+
+    def receive():
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline:
+            msgs = link.receive(time.monotonic())
+            if msgs or link.restarted or link.duplicates:
+                return msgs
+            select.select([link.sock], [], [], 0.05)
+        return []
+    try:
+        for k in range(1, 41):
+            plant.sendto(sample(k), link.sock.getsockname())
+            (m,) = receive()
+            link.reply(hil.ActuatorCommand(m.time_usec, (0.0, 0.0, 0.0), 0.0, 0.0, False))
+            link.flush()
+            plant.recv(4096)
+        plant.sendto(sample(40), link.sock.getsockname())        # re-sent: the cached reply, nothing new
+        assert receive() == [] and link.duplicates == 1 and link.restarted is None
+        assert plant.recv(4096)
+        plant.sendto(sample(1), link.sock.getsockname())         # a new plant's first sample
+        assert receive() == []
+        assert link.restarted == (hil.sample_time_us(40, 120), hil.sample_time_us(1, 120))
+    finally:
+        link.close()
+        plant.close()
