@@ -69,6 +69,13 @@ class VehicleEdge:
     def __init__(self, vehicle: Vehicle):
         self.vehicle = vehicle
 
+    def __getattr__(self, name: str):
+        """Anything else is the core vehicle's (``on_sensor``, ``on_gps``, ``params``, ``guidance``, ...), for
+        whoever drives the vehicle through the edge (the process, in-memory tests)."""
+        if name == "vehicle" or name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.vehicle, name)
+
     @classmethod
     def in_work_dir(cls, workdir: str | Path | None = None, rate_hz: float = hil.DEFAULT_RATE_HZ) -> "VehicleEdge":
         """A vehicle whose parameters persist in ``workdir`` (None: in memory only)."""

@@ -184,3 +184,21 @@ def test_loop_rates_take_only_divisors_and_apply_at_once(tmp_path):
     assert f.v.params.set("CTL_ATT_HZ", 24)[1] is None
     f.run(1.0)
     assert f.v.scheduler.stats["control"].runs - runs == 24
+
+
+def test_an_infinite_offboard_setpoint_in_offboard_drops_to_a_hover(tmp_path):
+    from autopilot.vehicle_types import OffboardTarget
+    f = Flight(tmp_path)
+    f.take_off()
+    v = f.v
+    n, e = v.nav.position_ne()
+    v.offboard(OffboardTarget(v.t_us, False, False, (n, e, -v.alt_m), 0.0))
+    assert v.set_mode(Mode.OFFBOARD)[0] == ACCEPTED
+    f.run(0.5)
+    f.commands.clear()
+    for _ in range(12):                       # a stream that went bad, past the services
+        v.offboard(OffboardTarget(v.t_us, False, False, (math.inf, e, -math.inf), math.nan))
+        f.run(1 / 12)
+    assert v.guidance.mode == Mode.AUTO_LOITER          # hovering where it was; the stream is ignored there
+    assert v.faults == 1 and f.outputs_finite()
+    assert any("fault in OFFBOARD: non-finite setpoint" in t for t in f.texts())
