@@ -8,7 +8,7 @@ lines, mission items reached, a request to disarm after touch-down).
 Frames: positions local NED at home (m), altitudes up-positive above home (m,
 the barometric datum), headings true (rad).
 
-Modes (:class:`autopilot.vehicle_types.FlightMode`; PX4's layout on the wire, :mod:`autopilot.services.modes`):
+Modes (:class:`autopilot.vehicle_types.FlightMode`; on the wire PX4's layout, :mod:`autopilot.services.modes`):
 
 ==============  ==============================================================
 STABILIZED      attitude from MANUAL_CONTROL sticks, stick collective
@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-
 from enum import Enum, auto
 
 from autopilot.control.controller import Setpoint
@@ -130,7 +129,7 @@ class Guidance(MissionExecutor):
     def _speed(self, p) -> float:
         return self.cruise_m_s if self.cruise_m_s else p["NAV_SPEED_MAX"]
 
-    def _enter(self, mode: FlightMode, phase: "Phase", t_us: int) -> None:
+    def _enter(self, mode: FlightMode, phase: Phase, t_us: int) -> None:
         if mode != self.mode:
             self.events.append(ModeChanged(mode))
         self.mode, self.phase, self.phase_since_us = mode, phase, t_us
@@ -148,7 +147,8 @@ class Guidance(MissionExecutor):
         """After a fault: forget the mode's targets and hover where the vehicle is (AUTO.LOITER at the
         default speed), or land there."""
         self.leg, self.cruise_m_s, self.offboard, self.mag_spin = None, None, None, Spin.NONE
-        self.hold_ne = (0.0, 0.0) if x.pos_ne_m is None else x.pos_ne_m
+        if x.pos_ne_m is None:
+            self.hold_ne = (0.0, 0.0)       # no fix (the no-GPS failsafe flies level): a finite target at least
         if land:
             self.land(x)
             return
