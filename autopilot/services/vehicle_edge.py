@@ -119,7 +119,7 @@ class VehicleEdge:
         return mav_result(self.vehicle.change_speed(speed_m_s, ground))
 
     def calibrate(self, kind: Calibration) -> Result:
-        return mav_result(self.vehicle.calibrate(vt.Calibration(kind.value)))
+        return mav_result(self.vehicle.calibrate(kind))
 
     def reboot(self, shutdown: bool) -> Result:
         return mav_result(self.vehicle.reboot(shutdown))

@@ -16,22 +16,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import Enum
 from typing import Any, Protocol, runtime_checkable
 
+from autopilot import vehicle_types
 from link.mavlink import mavlink
 
 Result = tuple[int, "str | None"]
 ACCEPTED: Result = (mavlink.MAV_RESULT_ACCEPTED, None)
 
 
-class Calibration(Enum):
-    """PREFLIGHT_CALIBRATION kinds: param1 = 1 gyro, param2 = 1 mag, param3 = 1 baro, param5 = 2 level."""
-
-    GYRO = "gyro"            # gyro bias, vehicle still
-    MAG = "mag"              # magnetometer hard-iron offsets (rotate the vehicle)
-    BARO = "baro"            # ground pressure / altitude reference
-    LEVEL = "level"          # board level (roll/pitch trim) while standing level
+# PREFLIGHT_CALIBRATION kinds (param1 = 1 gyro, param2 = 1 mag, param3 = 1 baro, param5 = 2 level): the
+# flight core's enum, defined once there
+Calibration = vehicle_types.Calibration
 
 
 @dataclass(frozen=True, slots=True)
