@@ -35,13 +35,10 @@ def test_a_restarted_plant_stops_the_autopilot_with_a_clear_message():
             run.procs.append(subprocess.Popen(run.commands[0], stdout=out, stderr=subprocess.STDOUT,
                                               stdin=subprocess.DEVNULL, cwd=str(run.workdir)))
         assert _wait(lambda: "plant: listening" in log.read_text(errors="replace"), 30, v), log.read_text()
-        listening = time.monotonic()
-        assert _wait(lambda: autopilot.poll() is not None, 10, v), "the autopilot hung after the plant restart"
-        noticed_s = time.monotonic() - listening
-        print(f"restart noticed {noticed_s:.2f} s after the new plant listened")
+        # bounded, not timed (benchmarks/plant_restart.py measures how soon): no silent deadlock
+        assert _wait(lambda: autopilot.poll() is not None, 20, v), "the autopilot hung after the plant restart"
         assert autopilot.returncode == PLANT_RESTARTED_EXIT
-        assert noticed_s < 1.5, noticed_s     # <= 0.5 s to the autopilot's next HEARTBEAT, then the first sample
-        _wait(lambda: any("plant restarted" in s.text for s in v.statustexts), 2, v)
+        _wait(lambda: any("plant restarted" in s.text for s in v.statustexts), 5, v)
         assert any("plant restarted" in s.text for s in v.statustexts)
         ap_log = (run.workdir / "autopilot.log").read_text(errors="replace")
         assert "autopilot: plant restarted (its clock went back from" in ap_log
