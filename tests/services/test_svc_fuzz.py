@@ -55,9 +55,9 @@ class World:
 
     def __init__(self, flying=None):
         if flying is None:
-            from autopilot.vehicle import Vehicle
+            from autopilot.services.vehicle_edge import VehicleEdge
             from plant.model import Helicopter
-            v = Vehicle(rate_hz=120, workdir=tempfile.mkdtemp(prefix="fuzz-"))
+            v = VehicleEdge.in_work_dir(tempfile.mkdtemp(prefix="fuzz-"), rate_hz=120)
             heli = Helicopter(sensors="report", seed=3)
             heli.reset_on_ground()
             flying = (v, heli, deque([INITIAL_COMMAND] * DEFAULT_LATENCY_SAMPLES), 0)

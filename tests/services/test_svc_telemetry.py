@@ -148,8 +148,8 @@ def test_nvf_rate_follows_its_parameter(vehicle):
 def test_no_position_before_the_first_fix(gs):
     """Issue 9 item 7: a snapshot without a fix (the Vehicle's before its first GPS fix) sends no
     GLOBAL_POSITION_INT, LOCAL_POSITION_NED or HOME_POSITION, so no ground station draws the vehicle at 0, 0."""
-    from autopilot.vehicle import Vehicle
-    v = Vehicle()
+    from autopilot.services.vehicle_edge import VehicleEdge
+    v = VehicleEdge.in_work_dir(None)
     before = v.snapshot()
     assert before.home_lat_deg is None and math.isnan(before.lat_deg)
     gs.add_link("gcs")
