@@ -218,9 +218,9 @@ def test_bad_persisted_values_refused_on_load_defaults_used(tmp_path, saved):
     STATUSTEXT and its default kept."""
     import json
     from autopilot.params import PARAMS
-    from autopilot.vehicle import Vehicle
+    from autopilot.services.vehicle_edge import VehicleEdge
     (tmp_path / "params.json").write_text(json.dumps(saved))
-    v = Vehicle(workdir=tmp_path)                     # what `minirotor autopilot` builds first
+    v = VehicleEdge.in_work_dir(tmp_path)             # what `minirotor autopilot` builds first
     for d in PARAMS:
         assert v.params[d.name] == d.default
     gs = GroundServices(v, system_id=1, work_dir=tmp_path, params=v.params)
