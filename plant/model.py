@@ -42,17 +42,19 @@ class Helicopter:
 
     def __init__(self, params: HeliParams | None = None, sensors: str = "ideal", seed: int = 0,
                  home=geo.DEFAULT_HOME, wind=(0.0, 0.0, 0.0), rate_hz: float = 120.0,
-                 gps_rate_hz: float = DEFAULT_GPS_RATE_HZ):
+                 gps_rate_hz: float | None = None):
         self.P = P = params or TREX600
         self.rate_hz = float(rate_hz)
-        self.gps_rate_hz = float(gps_rate_hz)
         self.dt = 1.0 / self.rate_hz
         self.n_sub = max(1, math.ceil(self.dt / MAX_DT_S - 1e-9))
         self.home = tuple(float(x) for x in home)
         self.profile = SENSOR_PROFILES[sensors]
+        # the profile's receiver rate unless the caller fixes one (link.hil default: DEFAULT_GPS_RATE_HZ)
+        self.gps_rate_hz = float(gps_rate_hz if gps_rate_hz is not None else
+                                 (self.profile.gps_rate_hz or DEFAULT_GPS_RATE_HZ))
         self.f = dyn.make_derivative(P)
         ss = np.random.SeedSequence(int(seed))
-        rng_turb, rng_imu, rng_gps = (np.random.default_rng(c) for c in ss.spawn(3))
+        rng_turb, rng_imu, rng_gps, rng_gov = (np.random.default_rng(c) for c in ss.spawn(4))
         lat0, lon0, alt0, _ = self.home
         self.mag_ned_gauss = tuple(float(x) * 1e-5 for x in geo.magnetic_field_ned_nt(lat0, lon0, alt0))
         self.imu = Imu(self.profile, rng_imu, self.rate_hz, self.mag_ned_gauss, P.TR_GEAR)
@@ -72,6 +74,9 @@ class Helicopter:
         k = math.sqrt(1.0 - self._turb_phi ** 2) * self.gust
         self._turb_kick = (k, k, 0.5 * k)
         self._turb_noise = NoiseBlock(rng_turb, 3)
+        self._gov_noise = NoiseBlock(rng_gov, 1)
+        self._jit_phi = math.exp(-self.dt / P.GOV_JITTER_TAU_S)
+        self._jit_kick = math.sqrt(1.0 - self._jit_phi ** 2) * P.GOV_JITTER
         self._trim = None
         self.reset_on_ground()
 
@@ -82,8 +87,11 @@ class Helicopter:
         self.t_us = 0
         self.crashed = False
         self.crash_reason = ""
-        self.servo = list(servo)                      # ch1, ch2, ch6, tail positions
-        self._servo_step = self.P.SERVO_RATE_S * self.dt
+        self.servo = list(servo)                      # ch1, ch2, ch6, tail: servo output arms
+        self.linkage = list(servo)                    # the same after the slop (what the head sees)
+        P = self.P
+        self._servo_step = (P.SERVO_RATE_S * self.dt,) * 3 + (P.SERVO_TAIL_RATE_S * self.dt,)
+        self.jitter = 0.0
         self._air = dyn.isa(self.home[2] - state[2])
         nd = int(round(self.P.SERVO_DELAY_S * self.rate_hz))
         self._servo_delay = deque([tuple(servo)] * nd, maxlen=nd) if nd else None
@@ -105,7 +113,7 @@ class Helicopter:
         depth = P.MASS_KG * G_M_S2 / (len(P.SKID_POINTS) * P.GROUND_K_N_M) if P.GRAVITY else 0.0
         d = -P.SKID_POINTS[0][2] + depth
         q = dyn.quat_from_euler(0.0, 0.0, math.radians(self.home[3]))
-        self._reset_common((0.0, 0.0, d, 0.0, 0.0, 0.0, *q, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        self._reset_common((0.0, 0.0, d, 0.0, 0.0, 0.0, *q, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
                            (0.0, 0.0, 0.0, 0.0), 0.0, 0.0)
 
     def reset_hover(self, alt_m: float = 9.144):
@@ -114,15 +122,15 @@ class Helicopter:
         P = self.P
         q = dyn.quat_from_euler(tr["roll"], tr["pitch"], math.radians(self.home[3]))
         st = (0.0, 0.0, -alt_m, 0.0, 0.0, 0.0, *q, 0.0, 0.0, 0.0,
-              tr["a1"], tr["b1"], tr["vi"], P.MR_OMEGA_NOM)
+              tr["a1"], tr["b1"], tr["vi"], tr["om"], tr["c1"], tr["d1"])
         c = self.hover_trim()
-        self._reset_common(st, (*c.swash, c.tail), P.MR_OMEGA_NOM, tr["q_eng"])
+        self._reset_common(st, (*c.swash, c.tail), tr["om"], tr["q_eng"])
 
     # ------------------------------------------------------------------ trim
     def _inputs(self, ch1, ch2, ch6, tail, q_eng, wind, rho):
         P = self.P
         u_col, u_lon, u_lat = unmix_fast(ch1, ch2, ch6)
-        return (P.COL_MID_RAD + P.COL_HALF_RAD * u_col, -P.K_LON * u_lon, P.K_LAT * u_lat,
+        return (P.COL_MID_RAD + P.COL_HALF_RAD * u_col, -P.K_CYC * u_lon, P.K_CYC * u_lat,
                 P.TR_MID_RAD + P.TR_HALF_RAD * tail, q_eng, *wind, rho)
 
     def _solve_trim(self):
@@ -133,21 +141,26 @@ class Helicopter:
         rho = dyn.isa(self.home[2] + 9.0)[2]
         yaw = math.radians(self.home[3])
 
+        def om_set(q_eng):
+            # the governor's set speed with its droop under load (model.step)
+            return P.MR_OMEGA_NOM - P.GOV_DROOP_RAD_S_NM * q_eng
+
         def resid(x):
-            u_col, u_lon, u_lat, tail, roll, pitch, vi, q_eng, a1, b1 = x
+            u_col, u_lon, u_lat, tail, roll, pitch, vi, q_eng, a1, b1, c1, d1 = x
             s = (0, 0, -50, 0, 0, 0, *dyn.quat_from_euler(roll, pitch, yaw), 0, 0, 0, a1, b1, vi,
-                 P.MR_OMEGA_NOM)
+                 om_set(q_eng), c1, d1)
             ch = swashplate.mix(u_col, u_lon, u_lat)
             ds = self.f(s, self._inputs(*ch, tail, q_eng, self.wind_steady, rho), None)
             return [ds[3], ds[4], ds[5] - 0.0, ds[10] * 10, ds[11] * 10, ds[12] * 10, ds[15], ds[16],
-                    ds[13] * 10, ds[14] * 10]
+                    ds[13] * 10, ds[14] * 10, ds[17] * 10, ds[18] * 10]
 
-        x0 = [0.15, 0.0, 0.05, 0.0, 0.0, 0.0, 3.0, 3.7, 0.0, 0.0]
+        x0 = [0.15, 0.0, 0.05, 0.0, 0.0, 0.0, 3.0, 2.5, 0.0, 0.0, 0.0, 0.0]
         x, info, ok, msg = fsolve(resid, x0, full_output=True, xtol=1e-12)
         if ok != 1 or max(abs(v) for v in resid(x)) > 1e-6:
             raise RuntimeError(f"hover trim did not converge: {msg}")
-        keys = ("u_col", "u_lon", "u_lat", "tail", "roll", "pitch", "vi", "q_eng", "a1", "b1")
+        keys = ("u_col", "u_lon", "u_lat", "tail", "roll", "pitch", "vi", "q_eng", "a1", "b1", "c1", "d1")
         self._trim = {k: float(v) for k, v in zip(keys, x)}
+        self._trim["om"] = om_set(self._trim["q_eng"])
         return self._trim
 
     def hover_trim(self) -> ActuatorCommand:
@@ -193,7 +206,7 @@ class Helicopter:
         self.crash_reason = why
         s = self.s
         s[3] = s[4] = s[5] = s[10] = s[11] = s[12] = 0.0
-        s[13] = s[14] = s[15] = s[16] = 0.0
+        s[13] = s[14] = s[15] = s[16] = s[17] = s[18] = 0.0
 
     def step(self, cmd: ActuatorCommand):
         """Advance one sensor period with ``cmd`` at the servo inputs.
@@ -216,11 +229,22 @@ class Helicopter:
             out = dq[0]
             dq.append(tgt)
             tgt = out
-        lim = self._servo_step
+        # digital servos: no move inside the dead band, rate limit; then the linkage slop
+        lims = self._servo_step
+        db = P.SERVO_DEADBAND
+        half_slop = 0.5 * P.SERVO_SLOP
         sv = self.servo
+        lk = self.linkage
         for i in range(4):
             dx = tgt[i] - sv[i]
-            sv[i] += lim if dx > lim else (-lim if dx < -lim else dx)
+            if dx > db or dx < -db:
+                lim = lims[i]
+                sv[i] += lim if dx > lim else (-lim if dx < -lim else dx)
+            x = sv[i]
+            if lk[i] > x + half_slop:
+                lk[i] = x + half_slop
+            elif lk[i] < x - half_slop:
+                lk[i] = x - half_slop
         # environment (air data at the start of the step, from the previous sample)
         rho = self._air[2]
         tb = self.turb
@@ -241,6 +265,9 @@ class Helicopter:
             q_eng = 0.0
         else:
             om_cmd = (1.2 if thr > 1.2 * P.THR_NOM else thr / P.THR_NOM) * P.MR_OMEGA_NOM
+            # droop under load and head-speed jitter (a Gauss-Markov wander of the set speed)
+            self.jitter = self.jitter * self._jit_phi + self._jit_kick * self._gov_noise.next()[0]
+            om_cmd = om_cmd * (1.0 + self.jitter) - P.GOV_DROOP_RAD_S_NM * self.q_eng
             if om_cmd > self.om_target:
                 base = self.om_target if self.om_target > 0.0 else om   # re-engage at the current speed
                 self.om_target = min(om_cmd, base + P.GOV_RAMP_RAD_S2 * dt)
@@ -258,9 +285,9 @@ class Helicopter:
                 self.gov_int = gi
         self.q_eng = q_eng
         if not self.crashed:
-            u_col, u_lon, u_lat = unmix_fast(sv[0], sv[1], sv[2])
-            u = (P.COL_MID_RAD + P.COL_HALF_RAD * u_col, -P.K_LON * u_lon, P.K_LAT * u_lat,
-                 P.TR_MID_RAD + P.TR_HALF_RAD * sv[3], q_eng,
+            u_col, u_lon, u_lat = unmix_fast(lk[0], lk[1], lk[2])
+            u = (P.COL_MID_RAD + P.COL_HALF_RAD * u_col, -P.K_CYC * u_lon, P.K_CYC * u_lat,
+                 P.TR_MID_RAD + P.TR_HALF_RAD * lk[3], q_eng,
                  wind[0], wind[1], wind[2], rho)
             s = s0
             h = dt / self.n_sub
@@ -290,9 +317,14 @@ class Helicopter:
         w_b = (s[10], s[11], s[12])
         an, ae, ad = s[3] - wind[0], s[4] - wind[1], s[5] - wind[2]
         u_air = R[0] * an + R[3] * ae + R[6] * ad
+        v_air = R[1] * an + R[4] * ae + R[7] * ad
+        zh = P.MR_H_M * R[8] - s[2]
+        zh = zh if zh > 0.6 * P.MR_R_M else 0.6 * P.MR_R_M
+        ge = (P.MR_R_M / (4.0 * zh)) ** 2 if zh < 3.0 * P.MR_R_M else 0.0
+        air = (s[15], u_air * u_air + v_air * v_air, ge, self.q_eng * s[16] / P.BUS_V)
         alt = self.home[2] - s[2]
         self._air = t_k, p_pa, rho = dyn.isa(alt)
-        v = self.imu.sample(t_us, f_b, w_b, R, self.psi, s[16] / P.MR_OMEGA_NOM, p_pa, t_k, rho, u_air)
+        v = self.imu.sample(t_us, f_b, w_b, R, self.psi, s[16] / P.MR_OMEGA_NOM, p_pa, t_k, rho, u_air, air)
         p_meas = v[4]
         sample = SensorSample(t_us, v[1], v[2], v[3], p_meas * 0.01, v[5], dyn.isa_altitude(p_meas),
                               v[6], ALL_FIELDS)

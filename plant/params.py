@@ -14,6 +14,17 @@ Sources
        tip-path-plane dynamics ``b1s_dot = -p - b1s/tf + ...`` with tf = 0.068 s
        (its 4.5 kg, 1500 rpm model: the same order as our 0.09 s), tail thrust
        ~ (rpm/nominal)^2, engine reaction torque on yaw, a rotor run-up model.
+[MTK]  B. Mettler, M. B. Tischler, T. Kanade, "System identification modeling of a
+       small-scale unmanned rotorcraft for flight control design", J. AHS 47(1),
+       2002: the hybrid flybar model (stabiliser-bar and TPP first-order equations,
+       Bell and Hiller inputs, cross-coupling terms A_b, B_a).
+[LEI]  J. G. Leishman, Principles of Helicopter Aerodynamics, 2nd ed., 2006: tip
+       loss (Prandtl), induced-power factor kappa 1.15, ground effect (Cheeseman
+       and Bennett 1955, T/T_oge = 1 / (1 - (R/4z)^2)).
+[SK]   R. E. Sheldahl, P. C. Klimas, "Aerodynamic characteristics of seven symmetrical
+       airfoil sections...", Sandia SAND80-2114, 1981: NACA 0012 C_d0 about 0.011 at
+       Re 3.6e5.
+[FUT]  Futaba digital servo datasheets of 2008 (S9252, S9251): speed at 4.8 V.
 [REP]  The seed report, Sec. V: T-Rex 600 CF, 600 mm blades, 120-degree CCPM,
        mechanical Bell-Hiller stabiliser bar; symbols K_lon, K_lat, K_beta,
        K_lambda, z_TR.
@@ -45,14 +56,25 @@ class HeliParams:
     MR_CHORD_M: float = 0.055         # est., 600 mm blades
     MR_BLADES: int = 2
     MR_LIFT_SLOPE: float = 5.5        # /rad [GMF]
-    MR_CD0: float = 0.024             # [GMF]
+    MR_CD0: float = 0.013             # [SK] NACA 0012 smooth: 0.011 at Re 3.5e5 (0.75 R: 0.055 m x
+                                      # 95 m/s / 1.5e-5), +20 % for a hobby blade's finish and grips
+                                      # (est.); [GMF]'s 0.024 made profile power 84 % of hover power
+    MR_TIP_LOSS: float = 0.976        # Prandtl B = 1 - sqrt(2 C_T)/b at C_T = 1.1e-3 [LEI]
+    MR_KAPPA: float = 1.15            # induced-power factor (non-uniform inflow) [LEI]
     MR_H_M: float = 0.23              # hub above the CG (est.; [GMF] 0.235)
     MR_OMEGA_NOM: float = 1800.0 * 2.0 * math.pi / 60.0   # rad/s
     MR_I_ROT: float = 0.06            # rotor + drive inertia about the shaft, kg m^2 (est.)
     K_BETA: float = 18.0              # hub torsional stiffness N m/rad ([GMF] 54 x 0.34)
-    TAU_FLAP_S: float = 0.09          # tip-path-plane time constant with the bar ([GMF] 0.1 x 0.89)
-    K_LON: float = 0.17               # rad of TPP tilt per unit u_lon (steady state)
-    K_LAT: float = 0.17               # rad of TPP tilt per unit u_lat
+    # --- rotor head: Bell-Hiller flybar ([MTK] structure, time constants at MR_OMEGA_NOM) ---
+    TAU_FLAP_S: float = 0.028         # main-rotor flap time constant 16/(gamma Omega): Lock number
+                                      # gamma = rho a c R^4 / I_b = 3.0 with 145 g blades (I_b 0.025 kg m^2)
+    TAU_FLYBAR_S: float = 0.045       # flybar (paddle) time constant, est.: sets the full-cyclic rate
+                                      # 240 deg/s ([APH] 4.6-5.9 rad/s; 600-class 200-400 deg/s)
+    K_HILLER: float = 0.5             # main-blade cyclic per rad of flybar tilt (Hiller); Bell = 1 - this
+    K_CYC: float = 0.21               # rad of steady cyclic (flybar / TPP tilt) per unit u_lon, u_lat:
+                                      # 12 deg at full plate tilt (est., 600-class +-10-12 deg)
+    HEAD_PHASE_RAD: float = math.radians(16.0)  # cross-coupling: steady off-axis rate = tan 16 deg
+                                      # = 29 % of the on-axis ([MTK] A_b, B_a; [APH] off-axis terms)
     K_MU: float = 0.2                 # flap-back (speed stability) scaling [GMF]
     COL_MID_RAD: float = math.radians(2.0)    # blade pitch at u_col = 0
     COL_HALF_RAD: float = math.radians(8.0)   # blade pitch per unit u_col (-6..+10 deg)
@@ -79,9 +101,18 @@ class HeliParams:
     MOTOR_P_MAX_W: float = 2500.0     # est. 12S 600 class
     MOTOR_Q_MAX_NM: float = 12.0
     MR_FRICTION_NM: float = 0.05   # bearings and gears
-    # --- servos ([APH] servo model) --------------------------------------
-    SERVO_DELAY_S: float = 0.008      # transport delay, rounded to whole samples
-    SERVO_RATE_S: float = 12.0        # travel units per second (0.08 s / 60 deg, +-1 = +-45 deg)
+    BUS_V: float = 44.4               # 12S pack: motor current = shaft power / BUS_V (magnetometer)
+    GOV_DROOP_RAD_S_NM: float = 1.8   # governor droop: set speed falls 1.8 rad/s per N m of load
+                                      # (2 % at hover torque: a 2008 ESC governor, est.)
+    GOV_JITTER: float = 0.001         # head-speed jitter, fraction of the set speed (Gauss-Markov, est.)
+    GOV_JITTER_TAU_S: float = 1.0
+    # --- servos: 2008 digital servos ([FUT] Futaba S9252 cyclic, S9251 tail, as recalled) ---
+    SERVO_DELAY_S: float = 0.008      # transport delay, rounded to whole samples (see docs/plant.md)
+    SERVO_RATE_S: float = 16.7        # cyclic/collective, travel units per second: 0.06 s / 60 deg at
+                                      # 4.8 V is 1000 deg/s, loaded about 750 deg/s; +-1 = +-45 deg
+    SERVO_TAIL_RATE_S: float = 22.2   # tail, 0.045 s / 60 deg loaded (+-1 = +-45 deg)
+    SERVO_DEADBAND: float = 0.004     # 2 us of the +-500 us pulse range: no move below this error
+    SERVO_SLOP: float = 0.006         # gear and ball-link backlash, travel units (about 0.27 deg)
     SERVO_TRAVEL: float = 1.0
     # --- skids: four contact points (x, y, z) body, m --------------------
     SKID_POINTS: tuple = ((0.17, -0.12, 0.20), (0.17, 0.12, 0.20),   # CG centred: sits level
@@ -102,59 +133,97 @@ TREX600 = HeliParams()
 
 @dataclass(frozen=True)
 class SensorProfile:
-    """Noise (1-sigma, white per sample), biases and vibration amplitudes."""
+    """Sensor hardware per profile; every number's source is in docs/plant.md (Sensors)."""
     name: str
-    accel_noise_m_s2: float = 0.0
-    accel_bias_m_s2: float = 0.0       # per axis, sign drawn from the seed
-    gyro_noise_rad_s: float = 0.0
-    gyro_bias_rad_s: float = 0.0       # per axis, sign drawn from the seed
+    # accelerometer / gyro: white floor as a noise density, anti-alias low-pass (order 0 = none)
+    accel_nd_m_s2_rthz: float = 0.0
+    accel_lpf_order: int = 0
+    accel_lpf_hz: float = 0.0
+    accel_bias_m_s2: float = 0.0       # per axis, 1 sigma, drawn from the seed
+    gyro_nd_rad_s_rthz: float = 0.0
+    gyro_lpf_order: int = 0
+    gyro_lpf_hz: float = 0.0
+    gyro_bias_rad_s: float = 0.0       # per axis, 1 sigma, drawn from the seed
+    gyro_bias_rw_rad_s_rts: float = 0.0    # bias random walk, rad/s per sqrt(s)
+    gyro_g_sens_rad_s_per_m_s2: float = 0.0
+    # rotor vibration at the sensor at nominal rotor speed (scales with (Omega/Omega_nom)^2)
+    vib_1rev_m_s2: float = 0.0         # x, y: main-rotor imbalance
+    vib_2rev_m_s2: float = 0.0         # z (30 % in x, y): two-blade thrust ripple
+    vib_tail_m_s2: float = 0.0         # y (40 % in z): tail rotor
+    vib_gyro_rad_s: float = 0.0        # per harmonic (1/rev roll and pitch, tail yaw)
+    # magnetometer
     mag_noise_frac: float = 0.0        # of the field magnitude
     mag_hard_iron_gauss: tuple = (0.0, 0.0, 0.0)
+    mag_soft_iron: tuple = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)   # symmetric S - I: xx, yy, zz, xy, xz, yz
+    mag_motor_gauss_per_a: tuple = (0.0, 0.0, 0.0)   # field from the motor current (load)
+    # barometer
     baro_noise_m: float = 0.0
     baro_drift_m: float = 0.0          # Gauss-Markov sigma
     baro_drift_tau_s: float = 300.0
+    baro_wash_k: float = 0.0           # static error -k 1/2 rho v_i^2 (the rotor's downwash on the port)
+    baro_wash_gust: float = 0.0        # fluctuation of the wash term, fraction (Gauss-Markov, 0.2 s)
+    baro_dyn_k: float = 0.0            # static error -k 1/2 rho V_air^2 (position error of the port)
+    baro_ground_k: float = 0.0         # +k (T/A) (R/4z)^2: ground-effect overpressure under the disc
     diff_noise_hpa: float = 0.0
     temp_noise_c: float = 0.0
-    # rotor vibration amplitudes at nominal rotor speed (scale with (Omega/Omega_nom)^2)
-    vib_1rev_m_s2: float = 0.0         # lateral/longitudinal, rotor imbalance
-    vib_2rev_m_s2: float = 0.0         # vertical, two-blade
-    vib_tail_m_s2: float = 0.0         # lateral, tail rotor
-    vib_gyro_rad_s: float = 0.0        # per harmonic
-    gps_pos_sigma_m: float = 0.0       # Gauss-Markov (random walk bounded by tau)
+    # GPS
+    gps_pos_sigma_m: float = 0.0       # Gauss-Markov per horizontal axis
     gps_pos_tau_s: float = 60.0
     gps_alt_sigma_m: float = 0.0
     gps_vel_noise_m_s: float = 0.0
+    gps_jump_interval_s: float = 0.0   # mean time between position jumps (0 = none)
+    gps_jump_m: float = 0.0            # jump size, 1 sigma per horizontal axis
     gps_latency_s: float = 0.0
     gps_ttff_s: float = 0.0            # no fix before this time
     gps_satellites: int = 12
+    gps_rate_hz: float = 5.0
 
+    @property
+    def hardware(self) -> bool:
+        """False for ``ideal``: the inertial sensors return the truth untouched."""
+        return bool(self.accel_nd_m_s2_rthz or self.gyro_nd_rad_s_rthz or self.accel_lpf_order
+                    or self.gyro_lpf_order or self.vib_1rev_m_s2 or self.vib_2rev_m_s2 or self.vib_tail_m_s2
+                    or self.vib_gyro_rad_s or self.gyro_g_sens_rad_s_per_m_s2)
+
+
+_DEG = math.pi / 180.0
+_UG = 1e-6 * G_M_S2
 
 SENSOR_PROFILES = {
     "ideal": SensorProfile("ideal"),
+    # a current hobby autopilot, well mounted (ICM-20602-class IMU, MS5611 baro, u-blox M8 GPS)
     "typical": SensorProfile(
-        "typical", accel_noise_m_s2=0.15, accel_bias_m_s2=0.05,
-        gyro_noise_rad_s=0.004, gyro_bias_rad_s=0.003,
-        # an uncalibrated hard-iron residual of ~8 % of the field (up to ~5 deg of heading
-        # error); PREFLIGHT_CALIBRATION (mag) removes it.  Three times this puts the heading
-        # error past ~10 deg, where the position loop limit-cycles (docs/plant.md)
-        mag_noise_frac=0.005, mag_hard_iron_gauss=(0.02, -0.015, 0.03),
-        baro_noise_m=0.15, baro_drift_m=0.5, diff_noise_hpa=0.005, temp_noise_c=0.05,
+        "typical",
+        accel_nd_m_s2_rthz=100 * _UG, accel_lpf_order=2, accel_lpf_hz=100.0, accel_bias_m_s2=0.05,
+        gyro_nd_rad_s_rthz=0.004 * _DEG, gyro_lpf_order=2, gyro_lpf_hz=100.0, gyro_bias_rad_s=0.003,
+        gyro_bias_rw_rad_s_rts=2e-5, gyro_g_sens_rad_s_per_m_s2=0.1 * _DEG / G_M_S2,
         vib_1rev_m_s2=0.4, vib_2rev_m_s2=0.8, vib_tail_m_s2=0.5, vib_gyro_rad_s=0.01,
-        gps_pos_sigma_m=1.0, gps_alt_sigma_m=1.5, gps_vel_noise_m_s=0.1,
-        gps_latency_s=0.2, gps_ttff_s=1.0, gps_satellites=10),
-    # The report's simulation-study levels (interfaces.md 6): accel 0.30 g,
-    # mag 2 %, gyro 0.25 deg/s noise + 0.25 deg/s bias.  Vibration is part of
-    # the 0.30 g, so no separate harmonics; no hard iron (the report calibrated
-    # on the ground before flight).  The report gives no GPS or barometer
-    # figures: these are an SBAS-class receiver (0.5 m Gauss-Markov, against
-    # typical's 1 m) and a baro with 0.25 m drift, so that the hover figures
-    # measure the autopilot rather than the receiver's wander.
+        # hard iron of 29 % of the 0.49 G field before PREFLIGHT_CALIBRATION (mag); soft iron 1-3 %
+        mag_noise_frac=0.005, mag_hard_iron_gauss=(0.09, -0.07, 0.08),
+        mag_soft_iron=(0.03, -0.02, 0.01, 0.01, 0.0, 0.005), mag_motor_gauss_per_a=(0.0005, -0.0003, 0.0008),
+        baro_noise_m=0.15, baro_drift_m=0.5, baro_wash_k=0.2, baro_wash_gust=0.2, baro_dyn_k=0.2,
+        baro_ground_k=0.3, diff_noise_hpa=0.005, temp_noise_c=0.05,
+        gps_pos_sigma_m=0.8, gps_pos_tau_s=120.0, gps_alt_sigma_m=1.5, gps_vel_noise_m_s=0.05,
+        gps_jump_interval_s=600.0, gps_jump_m=0.5,
+        gps_latency_s=0.2, gps_ttff_s=1.0, gps_satellites=14, gps_rate_hz=5.0),
+    # The report's levels (interfaces.md 11: accel 0.30 g, mag 2 %, gyro 0.25 deg/s noise + 0.25 deg/s
+    # bias) on 2008-class parts: ADXL330 accelerometer (RC 50 Hz), ADXRS-class gyro (40 Hz), hard-mounted
+    # on the frame, so the 0.30 g is mostly rotor vibration over the ADXL330 floor; an HMC-class compass
+    # calibrated on the ground (no hard iron) that feels the motor current; an MPX-class baro in the
+    # downwash; a 2008 single-frequency GPS (u-blox 5 / SiRF III class: 2.5 m CEP, wandering over minutes).
     "report": SensorProfile(
-        "report", accel_noise_m_s2=0.30 * G_M_S2, gyro_noise_rad_s=math.radians(0.25),
-        gyro_bias_rad_s=math.radians(0.25), mag_noise_frac=0.02,
-        baro_noise_m=0.3, baro_drift_m=0.25, diff_noise_hpa=0.005, temp_noise_c=0.05,
-        gps_pos_sigma_m=0.5, gps_alt_sigma_m=1.0, gps_vel_noise_m_s=0.1,
-        gps_latency_s=0.2, gps_ttff_s=1.0, gps_satellites=10),
+        "report",
+        accel_nd_m_s2_rthz=280 * _UG, accel_lpf_order=1, accel_lpf_hz=50.0, accel_bias_m_s2=0.2,
+        gyro_nd_rad_s_rthz=0.043 * _DEG, gyro_lpf_order=1, gyro_lpf_hz=40.0, gyro_bias_rad_s=0.25 * _DEG,
+        gyro_bias_rw_rad_s_rts=0.005 * _DEG, gyro_g_sens_rad_s_per_m_s2=0.2 * _DEG / G_M_S2,
+        vib_1rev_m_s2=5.0, vib_2rev_m_s2=11.5, vib_tail_m_s2=15.0, vib_gyro_rad_s=0.3 * _DEG,
+        mag_noise_frac=0.02, mag_soft_iron=(0.02, -0.015, 0.01, 0.01, 0.005, 0.0),
+        mag_motor_gauss_per_a=(0.0015, -0.001, 0.002),
+        baro_noise_m=0.3, baro_drift_m=0.25, baro_wash_k=0.5, baro_wash_gust=0.3, baro_dyn_k=0.3,
+        baro_ground_k=1.0, diff_noise_hpa=0.005, temp_noise_c=0.05,
+        gps_pos_sigma_m=2.1, gps_pos_tau_s=180.0, gps_alt_sigma_m=4.0, gps_vel_noise_m_s=0.1,
+        gps_jump_interval_s=180.0, gps_jump_m=1.0,
+        gps_latency_s=0.2, gps_ttff_s=1.0, gps_satellites=8, gps_rate_hz=4.0),
 }
 
 # Environment

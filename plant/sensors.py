@@ -1,20 +1,21 @@
 """Sensor models (pure; noise pre-generated in blocks from injected numpy Generators).
 
 Every model turns the true state at a sample time into what the autopilot's
-hardware would report (interfaces.md 3 units):
+hardware would report (interfaces.md 3 units); docs/plant.md gives each number's source:
 
-* accelerometer: specific force f_B = T_IB (dv/dt - g) (the period's mean, as a
-  delta-v IMU reports it) + bias + white noise + rotor vibration
-  (1/rev in x/y, 2/rev in z, tail rotor in y, amplitudes x (Omega/Omega_nom)^2);
-* gyro: body rate + bias + white noise + vibration at the same harmonics;
-* magnetometer (gauss): T_IB B_NED (WMM at home) + hard-iron offset + white
-  noise (fraction of |B|); the hard iron is constant so a sphere fit removes it;
-* barometer: ISA pressure at the true altitude with noise and a slow
-  Gauss-Markov drift (expressed in metres), pressure altitude from it;
+* accelerometer and gyro: plant.imu (sampled at >= 1 kHz through the anti-alias
+  low-pass, averaged to the HIL rate; rotor-locked vibration, bias, bias random
+  walk, g-sensitivity);
+* magnetometer (gauss): (I + S) T_IB B_NED (WMM at home, soft iron S) + hard iron +
+  the motor current's field (proportional to the load) + white noise (fraction of |B|);
+* barometer: ISA pressure at the true altitude, a slow Gauss-Markov drift and noise
+  (expressed in metres), the rotor's downwash on the static port (steady and
+  gusty, ~ 1/2 rho v_i^2), the port's dynamic-pressure error (~ 1/2 rho V_air^2)
+  and the overpressure under the disc in ground effect;
 * airspeed: differential pressure 1/2 rho u_a |u_a| along the body x axis (hPa);
 * temperature: ISA at altitude + noise;
-* GPS (see :class:`Gps`): Gauss-Markov position error, white velocity noise,
-  latency, time to first fix, satellites.
+* GPS (see :class:`Gps`): Gauss-Markov position error with minutes of correlation,
+  occasional jumps, white velocity noise, latency, time to first fix, satellites.
 """
 from __future__ import annotations
 
@@ -24,10 +25,12 @@ from collections import deque
 import numpy as np
 
 from link.hil import GpsSample
-from plant.params import SensorProfile
+from plant.imu import InertialSensors
+from plant.params import G_M_S2, SensorProfile
 
 BLOCK = 2048
 ALL_FIELDS = 0x1FFF
+_WASH_TAU_S = 0.2
 
 
 class NoiseBlock:
@@ -53,68 +56,79 @@ class Imu:
     def __init__(self, prof: SensorProfile, rng: np.random.Generator, rate_hz: float,
                  mag_ned_gauss, tr_gear: float):
         self.prof = prof
-        self.noise = NoiseBlock(rng, 12)
-        sgn = rng.choice([-1.0, 1.0], size=6)
-        self.accel_bias = tuple(float(x) * prof.accel_bias_m_s2 for x in sgn[:3])
-        self.gyro_bias = tuple(float(x) * prof.gyro_bias_rad_s for x in sgn[3:])
+        self.noise = NoiseBlock(rng, 7)
+        self.inertial = InertialSensors(prof, rng, rate_hz, tr_gear) if prof.hardware else None
+        self.accel_bias = self.inertial.accel_bias if self.inertial else (0.0, 0.0, 0.0)
         self.mag_ned = tuple(float(x) for x in mag_ned_gauss)
         self.mag_sigma = prof.mag_noise_frac * math.sqrt(sum(x * x for x in self.mag_ned))
         self.hard_iron = tuple(prof.mag_hard_iron_gauss)
+        xx, yy, zz, xy, xz, yz = prof.mag_soft_iron
+        self.soft = (1.0 + xx, xy, xz, xy, 1.0 + yy, yz, xz, yz, 1.0 + zz)
+        self.motor = tuple(prof.mag_motor_gauss_per_a)
         dt = 1.0 / rate_hz
         self.drift_phi = math.exp(-dt / prof.baro_drift_tau_s)
         self.drift_kick = prof.baro_drift_m * math.sqrt(1.0 - self.drift_phi ** 2)
         self.baro_drift_m = 0.0
-        self.tr_gear = tr_gear
-        self.vib = prof.vib_1rev_m_s2 > 0 or prof.vib_2rev_m_s2 > 0 or prof.vib_tail_m_s2 > 0 \
-            or prof.vib_gyro_rad_s > 0
+        self.wash_phi = math.exp(-dt / _WASH_TAU_S)
+        self.wash_kick = prof.baro_wash_gust * math.sqrt(1.0 - self.wash_phi ** 2)
+        self.wash = 0.0
 
-    def sample(self, t_us, f_b, w_b, R, psi, om_ratio, p_pa, t_k, rho, u_air):
-        """One HIL_SENSOR's values; ``R`` is the body->NED 9-tuple, ``psi`` the rotor azimuth (rad)."""
+    @property
+    def gyro_bias(self) -> tuple:
+        """The gyro bias now (it walks), rad/s."""
+        return tuple(self.inertial.gyro_bias) if self.inertial else (0.0, 0.0, 0.0)
+
+    def sample(self, t_us, f_b, w_b, R, psi, om_ratio, p_pa, t_k, rho, u_air, air):
+        """One HIL_SENSOR's values.
+
+        ``R`` is the body->NED 9-tuple, ``psi`` the rotor azimuth (rad); ``air`` is
+        ``(v_i, V_air^2, (R/4z)^2, motor current A)`` for the baro and magnetometer.
+        """
         pr = self.prof
         z = self.noise.next()
-        an, gn = pr.accel_noise_m_s2, pr.gyro_noise_rad_s
-        ab, gb = self.accel_bias, self.gyro_bias
-        ax = f_b[0] + ab[0] + an * z[0]
-        ay = f_b[1] + ab[1] + an * z[1]
-        az = f_b[2] + ab[2] + an * z[2]
-        gx = w_b[0] + gb[0] + gn * z[3]
-        gy = w_b[1] + gb[1] + gn * z[4]
-        gz = w_b[2] + gb[2] + gn * z[5]
-        if self.vib and om_ratio > 0.0:
-            s2 = om_ratio * om_ratio
-            s1, c1 = math.sin(psi), math.cos(psi)
-            s2r = 2.0 * s1 * c1
-            st = math.sin(self.tr_gear * psi)
-            v1, v2, vt = pr.vib_1rev_m_s2 * s2, pr.vib_2rev_m_s2 * s2, pr.vib_tail_m_s2 * s2
-            ax += v1 * c1
-            ay += v1 * s1 + vt * st
-            az += v2 * s2r
-            vg = pr.vib_gyro_rad_s * s2
-            gx += vg * s1
-            gy += vg * c1
-            gz += vg * st
+        if self.inertial is not None:
+            acc, gyr = self.inertial.sample(f_b, w_b, psi, om_ratio)
+        else:
+            acc, gyr = tuple(f_b), tuple(w_b)
+        vi, vair2, ge, amps = air
         mn, me, md = self.mag_ned
+        bx = R[0] * mn + R[3] * me + R[6] * md
+        by = R[1] * mn + R[4] * me + R[7] * md
+        bz = R[2] * mn + R[5] * me + R[8] * md
+        S = self.soft
         ms = self.mag_sigma
-        hi = self.hard_iron
-        mx = R[0] * mn + R[3] * me + R[6] * md + hi[0] + ms * z[6]
-        my = R[1] * mn + R[4] * me + R[7] * md + hi[1] + ms * z[7]
-        mz = R[2] * mn + R[5] * me + R[8] * md + hi[2] + ms * z[8]
-        # barometer: the error is expressed in metres and mapped through dp/dh = -rho g
-        self.baro_drift_m = self.baro_drift_m * self.drift_phi + self.drift_kick * z[11]
-        err_m = self.baro_drift_m + pr.baro_noise_m * z[9]
-        p_meas = p_pa - rho * 9.80665 * err_m
+        hi, mo = self.hard_iron, self.motor
+        mx = S[0] * bx + S[1] * by + S[2] * bz + hi[0] + mo[0] * amps + ms * z[0]
+        my = S[3] * bx + S[4] * by + S[5] * bz + hi[1] + mo[1] * amps + ms * z[1]
+        mz = S[6] * bx + S[7] * by + S[8] * bz + hi[2] + mo[2] * amps + ms * z[2]
+        # barometer: drift and noise in metres (through dp/dh = -rho g), pressure errors in Pa
+        self.baro_drift_m = self.baro_drift_m * self.drift_phi + self.drift_kick * z[5]
+        self.wash = self.wash * self.wash_phi + self.wash_kick * z[6]
+        err_m = self.baro_drift_m + pr.baro_noise_m * z[3]
+        qi = 0.5 * rho * vi * vi
+        dp = (-pr.baro_wash_k * qi * (1.0 + self.wash) - pr.baro_dyn_k * 0.5 * rho * vair2
+              + pr.baro_ground_k * 4.0 * qi * ge)            # T/A = 2 rho v_i^2 = 4 q_i
+        p_meas = p_pa - rho * G_M_S2 * err_m + dp
         diff_pa = 0.5 * rho * u_air * abs(u_air)
-        return (t_us, (ax, ay, az), (gx, gy, gz), (mx, my, mz), p_meas,
-                diff_pa * 0.01 + pr.diff_noise_hpa * z[10], t_k - 273.15 + pr.temp_noise_c * z[10])
+        return (t_us, acc, gyr, (mx, my, mz), p_meas,
+                diff_pa * 0.01 + pr.diff_noise_hpa * z[4], t_k - 273.15 + pr.temp_noise_c * z[4])
+
+
+def _norm_ppf(p: float) -> float:
+    """Standard normal quantile (a draw below it has probability ``p``)."""
+    from statistics import NormalDist
+    return NormalDist().inv_cdf(p)
 
 
 class Gps:
-    """A 5 Hz receiver: position error as first-order Gauss-Markov per axis, latency, first fix."""
+    """A 4-5 Hz receiver: Gauss-Markov position error per axis with jumps, latency, first fix."""
 
     def __init__(self, prof: SensorProfile, rng: np.random.Generator, rate_hz: float, gps_rate_hz: float):
         self.prof, self.rng = prof, rng
         self.dt = 1.0 / gps_rate_hz
         self.phi = math.exp(-self.dt / prof.gps_pos_tau_s)
+        p_jump = self.dt / prof.gps_jump_interval_s if prof.gps_jump_interval_s > 0 else 0.0
+        self.jump_below = _norm_ppf(p_jump) if p_jump else -math.inf      # a jump when z < this
         self.err = [0.0, 0.0, 0.0]
         self.delay_samples = int(round(prof.gps_latency_s * rate_hz))
         self.history: deque = deque(maxlen=self.delay_samples + 1)
@@ -132,11 +146,14 @@ class Gps:
 
     def sample(self, t_us: int, to_geodetic):
         pr = self.prof
-        z = self.rng.standard_normal(6)
+        z = self.rng.standard_normal(9)
         kick = math.sqrt(1.0 - self.phi ** 2)
         sig = (pr.gps_pos_sigma_m, pr.gps_pos_sigma_m, pr.gps_alt_sigma_m)
+        jump = float(z[6]) < self.jump_below
         for i in range(3):
             self.err[i] = self.err[i] * self.phi + sig[i] * kick * float(z[i])
+            if jump:                 # a satellite enters or leaves the solution
+                self.err[i] += pr.gps_jump_m * float(z[7 + (i % 2)]) * (2.0 if i == 2 else 1.0)
         (n, e, d), (vn, ve, vd) = self.history[0]
         fix = t_us >= pr.gps_ttff_s * 1e6
         if not fix:

@@ -1,6 +1,6 @@
 """Pure helicopter dynamics: state derivative, RK4 step, ground contact, ISA (no I/O).
 
-The state is a flat tuple of 17 floats (pure-Python float math: numpy calls on
+The state is a flat tuple of 19 floats (pure-Python float math: numpy calls on
 3-vectors cost about 1 us each, more than the whole rotor model here)::
 
     0-2   n, e, d          position, local NED about home, m (d = 0 is the ground)
@@ -8,33 +8,45 @@ The state is a flat tuple of 17 floats (pure-Python float math: numpy calls on
     6-9   qx, qy, qz, qw   attitude, scalar last; T_IB = A(q) maps NED -> FRD
                            (link.units), i.e. the Hamilton body->NED rotation
     10-12 p, q, r          body rates, FRD, rad/s
-    13    a1               tip-path-plane tilt aft, rad (+ = thrust tilted back, nose-up moment)
-    14    b1               tip-path-plane tilt right, rad (+ = thrust to the right, right-roll moment)
+    13    a1               main-rotor tip-path-plane tilt aft, rad (+ = thrust tilted back, nose-up moment)
+    14    b1               main-rotor tip-path-plane tilt right, rad (+ = right-roll moment)
     15    vi               main-rotor induced velocity, m/s (dynamic inflow, momentum theory)
     16    om               main-rotor speed, rad/s
+    17    c1               flybar tilt aft relative to the shaft, rad (the Hiller paddles)
+    18    d1               flybar tilt right relative to the shaft, rad
 
 The held inputs over one step are a tuple ``u``::
 
     th0      collective blade pitch, rad
-    a1_cmd   steady-state TPP tilt aft commanded by the cyclic (= -K_lon u_lon), rad
-    b1_cmd   steady-state TPP tilt right (= K_lat u_lat), rad
+    a1_cmd   steady-state cyclic aft (= -K_CYC u_lon, before the head's phase), rad
+    b1_cmd   steady-state cyclic right (= K_CYC u_lat), rad
     th_tr    tail blade pitch, rad
     q_eng    engine (motor) torque on the rotor shaft, N m
     wn, we, wd  air velocity (wind + turbulence), NED, m/s
     rho      air density, kg/m^3
 
-Equations (after Gavrilets, Mettler & Feron 2001, "GMF"; symbols of the seed report):
+Equations (after Gavrilets, Mettler & Feron 2001, "GMF", and Mettler, Tischler &
+Kanade 2002, "MTK"; symbols of the seed report):
 
-* thrust, blade element:  T = rho a B c Omega R^2 / 4 (2/3 Omega R th0 + w_a - v_i)
+* cyclic phase: (a1c, b1c) are rotated by the head's cross-coupling angle chi
+  (swash phasing and flap lag; steady off-axis rate = tan chi of the on-axis rate)
+* flybar (Hiller paddles, MTK's stabiliser-bar equations, relative to the shaft):
+  dc1/dt = -q + (a1c - c1)/tau_s,  dd1/dt = -p + (b1c - d1)/tau_s
+* main rotor flapping, Bell + Hiller mixing (K_bell + K_hiller = 1):
+  da1/dt = -q + (K_bell a1c + K_hiller c1 + da1/dmu u_a/(Omega R) - a1)/tau_f, and
+  db1/dt = -p + (K_bell b1c + K_hiller d1 - da1/dmu v_a/(Omega R) - b1)/tau_f,
+  da1/dmu = 2 K_mu (4/3 th0 - lambda_0); tau_f, tau_s scale with Omega_nom/Omega (Lock number).
+  Steady rate per unit cyclic: K_CYC / (tau_f + K_hiller tau_s).
+* thrust, blade element to the tip-loss radius B R (Prandtl, B = 1 - sqrt(2 C_T)/b):
+  T = rho a b c Omega R^2 / 4 (2/3 B^3 Omega R th0 + B^2 (w_a - kappa g_e v_i)),
+  kappa the induced-power factor, g_e = 1 - (R / 4 z)^2 the Cheeseman-Bennett ground
+  effect at hub height z (g_e = 1 above 3 R)
 * inflow, momentum with apparent mass m_a = 8/3 rho R^3 (Pitt-Peters uniform mode):
   m_a dv_i/dt = T - 2 rho A v_i sqrt(u_a^2 + v_a^2 + (w_a - v_i)^2)
-* flapping, first order, bar folded into tau:
-  da1/dt = -q - a1/tau + (da1/dmu u_a/(Omega R) + a1_cmd)/tau,
-  db1/dt = -p - b1/tau + (-da1/dmu v_a/(Omega R) + b1_cmd)/tau,
-  da1/dmu = 2 K_mu (4/3 th0 - lambda_0)
 * rotor forces X = -T a1, Y = T b1, Z = -T; moments L = (K_beta s^2 + T h) b1,
   M = (K_beta s^2 + T h) a1, N = -Q_eng (reaction of the motor), s = Omega/Omega_nom
-* rotor torque Q = rho A R^3 sigma C_D0/8 Omega^2 (1 + 4.65 mu^2) + T (v_i - w_a)/Omega
+* rotor torque Q = rho A R^3 sigma C_D0/8 Omega^2 (1 + 4.65 mu^2) + T (kappa g_e v_i - w_a)/Omega
+  + the tail rotor's profile and induced torque through the gear
 * tail: blade element + hover momentum closed form with the axial (sideslip and
   yaw-rate) velocity; force -T_tr along y at (-l_tr, 0, z_TR): N = l_tr T_tr, L = z_TR T_tr
 * fuselage: X = -rho/2 S_x u_a V, Y = -rho/2 S_y v_a V, Z = -rho/2 S_z (w_a - v_i) V
@@ -46,7 +58,7 @@ import math
 
 from plant.params import (G_M_S2, ISA_LAPSE_K_M, ISA_P0_PA, ISA_T0_K, R_AIR, HeliParams)
 
-N_STATE = 17
+N_STATE = 19
 _ISA_EXP = G_M_S2 / (R_AIR * ISA_LAPSE_K_M)
 
 
@@ -91,7 +103,7 @@ def quat_from_euler(roll, pitch, yaw):
 
 
 def make_derivative(P: HeliParams):
-    """Return ``f(s, u, anchors) -> ds/dt`` (17-tuple) for parameters ``P``.
+    """Return ``f(s, u, anchors) -> ds/dt`` (19-tuple) for parameters ``P``.
 
     ``anchors`` is None (far from the ground: the skids are not evaluated) or a
     list of four (n, e) bristle anchors, None for a point not in contact.
@@ -101,11 +113,20 @@ def make_derivative(P: HeliParams):
     inv_m = 1.0 / m
     ixx, iyy, izz = P.IXX, P.IYY, P.IZZ
     g = G_M_S2 if P.GRAVITY else 0.0
+    c23 = 2.0 / 3.0
     R = P.MR_R_M
     A = math.pi * R * R
     kT = P.MR_LIFT_SLOPE * P.MR_BLADES * P.MR_CHORD_M * R * R / 4.0      # x rho x Omega
     sigma = P.MR_BLADES * P.MR_CHORD_M / (math.pi * R)
     kQ0 = A * R ** 3 * sigma * P.MR_CD0 / 8.0                             # x rho x Omega^2
+    B = P.MR_TIP_LOSS
+    kB3, kB2 = c23 * B ** 3, B * B
+    kappa = P.MR_KAPPA
+    ge_R4, ge_zmax, ge_zmin = R / 4.0, 3.0 * R, 0.6 * R
+    chi = P.HEAD_PHASE_RAD
+    cchi, schi = math.cos(chi), math.sin(chi)
+    k_bell, k_hil = 1.0 - P.K_HILLER, P.K_HILLER
+    taus0_om = P.TAU_FLYBAR_S * P.MR_OMEGA_NOM
     ma = 8.0 / 3.0 * R ** 3                                               # x rho
     h = P.MR_H_M
     kb = P.K_BETA
@@ -116,6 +137,7 @@ def make_derivative(P: HeliParams):
     Rt = P.TR_R_M
     At = math.pi * Rt * Rt
     kTt = P.TR_LIFT_SLOPE * P.TR_BLADES * P.TR_CHORD_M * Rt * Rt / 4.0
+    kQt0 = At * Rt ** 3 * (P.TR_BLADES * P.TR_CHORD_M / (math.pi * Rt)) * P.MR_CD0 / 8.0
     ngear = P.TR_GEAR
     lt = P.TR_L_M
     zt = P.Z_TR_M
@@ -126,12 +148,11 @@ def make_derivative(P: HeliParams):
     kg, cg, kgt, cgt, mu_g = (P.GROUND_K_N_M, P.GROUND_C_NS_M, P.GROUND_KT_N_M,
                               P.GROUND_CT_NS_M, P.GROUND_MU)
     aero = P.AERO
-    c23 = 2.0 / 3.0
     sqrt = math.sqrt
     tanh = math.tanh
 
     def f(s, u, anchors):
-        n, e, d, vn, ve, vd, qx, qy, qz, qw, p, q, r, a1, b1, vi, om = s
+        n, e, d, vn, ve, vd, qx, qy, qz, qw, p, q, r, a1, b1, vi, om, c1, d1 = s
         # T_IB^T = body -> NED rotation
         xx, yy, zz = qx * qx, qy * qy, qz * qz
         xy, xz, yz = qx * qy, qx * qz, qy * qz
@@ -145,20 +166,32 @@ def make_derivative(P: HeliParams):
             ua = r00 * an + r10 * ae + r20 * ad          # body air-relative velocity
             va = r01 * an + r11 * ae + r21 * ad
             wa = r02 * an + r12 * ae + r22 * ad
-            # main rotor thrust and dynamic inflow
+            # ground effect (Cheeseman-Bennett) at the hub height above the ground
+            zh = h * r22 - d
+            if zh < ge_zmax:
+                zh = zh if zh > ge_zmin else ge_zmin
+                vk = kappa * (1.0 - (ge_R4 / zh) ** 2) * vi
+            else:
+                vk = kappa * vi
+            # main rotor thrust (tip loss) and dynamic inflow
             omR = om * R
-            T = rho * kT * om * (c23 * omR * th0 + wa - vi)
+            T = rho * kT * om * (kB3 * omR * th0 + kB2 * (wa - vk))
             wv = wa - vi
             uv2 = ua * ua + va * va
             vm = sqrt(uv2 + wv * wv) + 1e-3
             dvi = (T - 2.0 * rho * A * vm * vi) / (rho * ma)
-            # flapping
+            # flybar and main-rotor flapping (Bell-Hiller), cyclic rotated by the head's phase
             omg = om if om > om_floor else om_floor
             tau = tau0_om / omg
+            taus = taus0_om / omg
             omRg = omg * R
+            ac = cchi * a1c - schi * b1c
+            bc = schi * a1c + cchi * b1c
+            dc1 = -q + (ac - c1) / taus
+            dd1 = -p + (bc - d1) / taus
             dadmu = kmu2 * (4.0 / 3.0 * th0 - vi / omRg)
-            da1 = -q + (dadmu * ua / omRg + a1c - a1) / tau
-            db1 = -p + (-dadmu * va / omRg + b1c - b1) / tau
+            da1 = -q + (dadmu * ua / omRg + k_bell * ac + k_hil * c1 - a1) / tau
+            db1 = -p + (-dadmu * va / omRg + k_bell * bc + k_hil * d1 - b1) / tau
             kbe = kb * om * om * inv_om_nom2 + T * h
             L = kbe * b1
             M = kbe * a1
@@ -168,8 +201,7 @@ def make_derivative(P: HeliParams):
             Z = -T
             # rotor torque and speed
             mu2 = uv2 / (omRg * omRg)
-            qmr = rho * kQ0 * om * om * (1.0 + 4.65 * mu2) + T * (vi - wa) / omg
-            dom = (qeng - qmr - q_fric * tanh(om * 0.2)) / i_rot
+            qmr = rho * kQ0 * om * om * (1.0 + 4.65 * mu2) + T * (vk - wa) / omg
             # tail rotor: thrust to -y at (-lt, 0, zt); axial (climb) speed along -y
             omt = ngear * om
             vc = -(va - lt * r - zt * p)
@@ -182,6 +214,9 @@ def make_derivative(P: HeliParams):
             else:
                 vit = (-kk + sqrt(kk * kk - 4.0 * c2 * kk * xb)) / (2.0 * c2)
                 ttr = -c2 * vit * vit
+            # the tail's profile and induced power, carried by the main shaft through the gear
+            qmr += (rho * kQt0 * omt * omt * omt + abs(ttr) * (vit if vit > 0.0 else -vit)) / omg
+            dom = (qeng - qmr - q_fric * tanh(om * 0.2)) / i_rot
             Y -= ttr
             N += lt * ttr
             L += zt * ttr
@@ -192,7 +227,7 @@ def make_derivative(P: HeliParams):
             Z -= sz * qd * wv
         else:
             X = Y = Z = L = M = N = 0.0
-            dvi = da1 = db1 = dom = 0.0
+            dvi = da1 = db1 = dom = dc1 = dd1 = 0.0
         if anchors is not None:
             for i in range(4):
                 cx, cy, cz = pts[i]
@@ -240,7 +275,7 @@ def make_derivative(P: HeliParams):
         dqy = 0.5 * (qw * q + qz * p - qx * r)
         dqz = 0.5 * (qw * r + qx * q - qy * p)
         dqw = -0.5 * (qx * p + qy * q + qz * r)
-        return (vn, ve, vd, dvn, dve, dvd, dqx, dqy, dqz, dqw, dp, dq, dr, da1, db1, dvi, dom)
+        return (vn, ve, vd, dvn, dve, dvd, dqx, dqy, dqz, dqw, dp, dq, dr, da1, db1, dvi, dom, dc1, dd1)
 
     return f
 
