@@ -154,3 +154,28 @@ class InertialSensors:
         a, g = oa[0].tolist(), og[0].tolist()
         ab = self.accel_bias
         return ((a[0] + ab[0], a[1] + ab[1], a[2] + ab[2]), (g[0] + gb[0], g[1] + gb[1], g[2] + gb[2]))
+
+
+def alias_hz(f_hz: float, fs_hz: float) -> float:
+    """Where a line at ``f_hz`` appears when sampled at ``fs_hz`` (folded into 0..fs/2)."""
+    r = f_hz % fs_hz
+    return min(r, fs_hz - r)
+
+
+def line_gain(prof: SensorProfile, which: str, f_hz: float, rate_hz: float) -> float:
+    """Amplitude gain of the anti-alias filter and the block average for a line at ``f_hz`` (before sampling).
+
+    ``which`` is "accel" or "gyro"; the gain is what the HIL sample keeps of a
+    vibration line, which then appears at ``alias_hz(f_hz, rate_hz)``.
+    """
+    n = max(1, math.ceil(IMU_INTERNAL_HZ / rate_hz - 1e-9))
+    fs = n * rate_hz
+    order, corner = ((prof.accel_lpf_order, prof.accel_lpf_hz) if which == "accel"
+                     else (prof.gyro_lpf_order, prof.gyro_lpf_hz))
+    w = 2.0 * math.pi * f_hz / fs
+    h = 1.0
+    if order > 0 and corner < 0.5 * fs:
+        b, a = signal.butter(order, corner, fs=fs)
+        h = abs(signal.freqz(b, a, worN=[w])[1][0])
+    avg = abs(np.exp(-1j * w * np.arange(n)).sum()) / n
+    return float(h * avg)

@@ -213,12 +213,12 @@ SENSOR_PROFILES = {
     # downwash; a 2008 single-frequency GPS (u-blox 5 / SiRF III class: 2.5 m CEP, wandering over minutes).
     "report": SensorProfile(
         "report",
-        accel_nd_m_s2_rthz=280 * _UG, accel_lpf_order=1, accel_lpf_hz=50.0, accel_bias_m_s2=0.2,
+        accel_nd_m_s2_rthz=280 * _UG, accel_lpf_order=1, accel_lpf_hz=50.0, accel_bias_m_s2=0.05,
         gyro_nd_rad_s_rthz=0.043 * _DEG, gyro_lpf_order=1, gyro_lpf_hz=40.0, gyro_bias_rad_s=0.25 * _DEG,
         gyro_bias_rw_rad_s_rts=0.005 * _DEG, gyro_g_sens_rad_s_per_m_s2=0.2 * _DEG / G_M_S2,
         vib_1rev_m_s2=5.0, vib_2rev_m_s2=11.5, vib_tail_m_s2=15.0, vib_gyro_rad_s=0.3 * _DEG,
         mag_noise_frac=0.02, mag_soft_iron=(0.02, -0.015, 0.01, 0.01, 0.005, 0.0),
-        mag_motor_gauss_per_a=(0.0015, -0.001, 0.002),
+        mag_motor_gauss_per_a=(0.0005, -0.00035, 0.0006),        # 0.0009 G/A: 1.8 % of |B| at hover
         baro_noise_m=0.3, baro_drift_m=0.25, baro_wash_k=0.5, baro_wash_gust=0.3, baro_dyn_k=0.3,
         baro_ground_k=1.0, diff_noise_hpa=0.005, temp_noise_c=0.05,
         gps_pos_sigma_m=2.1, gps_pos_tau_s=180.0, gps_alt_sigma_m=4.0, gps_vel_noise_m_s=0.1,

@@ -25,21 +25,46 @@ def report():
 
 
 def test_report_profile_levels(report):
-    """accel 0.30 g, gyro 0.25 deg/s noise + 0.25 deg/s bias, mag 2 % (interfaces.md 6)."""
+    """Rotor stopped: the report's gyro 0.25 deg/s noise over its bias, the ADXL330 floor alone, mag 2 %."""
     h, out = report
     acc = np.array([s.accel_b_m_s2 for s, _, _ in out])
     gyr = np.array([s.gyro_b_rad_s for s, _, _ in out])
     mag = np.array([s.mag_b_gauss for s, _, _ in out])
     true_acc = np.array([t.accel_b_m_s2 for _, _, t in out])
     k = 4.0 / math.sqrt(N)                                 # 4-sigma tolerance on the estimates
-    np.testing.assert_allclose(acc.std(axis=0), 0.30 * 9.80665, rtol=k)
-    np.testing.assert_allclose((acc - true_acc).mean(axis=0), 0.0, atol=4 * 0.30 * 9.80665 / math.sqrt(N))
+    assert np.all((acc - true_acc).std(axis=0) < 0.01 * 9.80665)        # no vibration without the rotor
+    np.testing.assert_allclose((acc - true_acc).mean(axis=0), h.imu.accel_bias, atol=0.005)
     sg = math.radians(0.25)
-    np.testing.assert_allclose(gyr.std(axis=0), sg, rtol=k)
-    np.testing.assert_allclose(np.abs(gyr.mean(axis=0)), sg, atol=4 * sg / math.sqrt(N))
-    np.testing.assert_allclose(gyr.mean(axis=0), h.imu.gyro_bias, atol=4 * sg / math.sqrt(N))
+    np.testing.assert_allclose(gyr.std(axis=0), sg, rtol=0.15)           # the floor (the bias walks a little)
+    g_sens = SENSOR_PROFILES["report"].gyro_g_sens_rad_s_per_m_s2 * true_acc.mean(axis=0)   # 1 g on z
+    np.testing.assert_allclose(gyr.mean(axis=0), np.add(h.imu.gyro_bias, g_sens), atol=0.3 * sg)
     bmag = np.linalg.norm(h.mag_ned_gauss)
     np.testing.assert_allclose(mag.std(axis=0), 0.02 * bmag, rtol=k)
+
+
+def test_report_accelerometer_in_hover_is_mostly_vibration():
+    """The report's 0.30 g, in hover: rotor-locked lines over the floor."""
+    h = Helicopter(sensors="report", seed=4)
+    h.reset_hover(30.0)
+    c = h.hover_trim()
+    out = [h.step(c) for _ in range(2400)]
+    err = np.array([np.subtract(s.accel_b_m_s2, t.accel_b_m_s2) for s, _, t in out])
+    std = err.std(axis=0) / 9.80665
+    assert np.all((0.24 < std) & (std < 0.38)), std
+
+
+def test_gyro_bias_walks():
+    h = Helicopter(sensors="report", seed=5)
+    b0 = np.array(h.imu.gyro_bias)
+    steps = []
+    for _ in range(50):
+        for _ in range(240):
+            h.step(INITIAL_COMMAND)
+        steps.append(np.array(h.imu.gyro_bias) - b0)
+    d = np.array(steps)                                         # every 2 s for 100 s
+    sigma = SENSOR_PROFILES["report"].gyro_bias_rw_rad_s_rts
+    incr = np.diff(np.vstack([np.zeros(3), d]), axis=0) / math.sqrt(2.0)   # independent increments
+    assert incr.std() == pytest.approx(sigma, rel=0.25)
 
 
 def test_magnetometer_matches_wmm_plus_hard_iron():
@@ -49,13 +74,32 @@ def test_magnetometer_matches_wmm_plus_hard_iron():
     for s, _, t in out:
         T_IB = np.array(dyn.rot_body_to_ned(*t.quat)).reshape(3, 3).T
         np.testing.assert_allclose(s.mag_b_gauss, T_IB @ b_ned, atol=1e-12)
-    # typical: a constant hard-iron offset that a calibration (mean of +-body readings) removes
+    # typical: hard iron of >= 25 % of the field and a little soft iron, motor off on the ground
+    prof = SENSOR_PROFILES["typical"]
+    assert np.linalg.norm(prof.mag_hard_iron_gauss) >= 0.25 * np.linalg.norm(b_ned)
     h2 = Helicopter(sensors="typical", seed=2)
     s, _, t = h2.step(INITIAL_COMMAND)
     T_IB = np.array(dyn.rot_body_to_ned(*t.quat)).reshape(3, 3).T
-    off = np.array(s.mag_b_gauss) - T_IB @ b_ned
-    np.testing.assert_allclose(off, SENSOR_PROFILES["typical"].mag_hard_iron_gauss,
-                               atol=5 * 0.005 * np.linalg.norm(b_ned))
+    xx, yy, zz, xy, xz, yz = prof.mag_soft_iron
+    S = np.eye(3) + np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    off = np.array(s.mag_b_gauss) - S @ T_IB @ b_ned
+    np.testing.assert_allclose(off, prof.mag_hard_iron_gauss, atol=5 * 0.005 * np.linalg.norm(b_ned))
+
+
+def test_magnetometer_feels_the_motor_current():
+    """report: no hard iron (calibrated on the ground), but a field proportional to the motor's load."""
+    import dataclasses
+    ideal_noise = dataclasses.replace(SENSOR_PROFILES["report"], mag_noise_frac=0.0, mag_soft_iron=(0.0,) * 6)
+    h = Helicopter(sensors="report", seed=1)
+    h.imu = type(h.imu)(ideal_noise, np.random.default_rng(0), 120.0, h.mag_ned_gauss, h.P.TR_GEAR)
+    h.reset_hover(30.0)
+    s, _, t = h.step(h.hover_trim())
+    T_IB = np.array(dyn.rot_body_to_ned(*t.quat)).reshape(3, 3).T
+    off = np.array(s.mag_b_gauss) - T_IB @ np.array(h.mag_ned_gauss)
+    amps = h.q_eng * h.s[16] / h.P.BUS_V
+    assert 7.0 < amps < 13.0                                   # 400-600 W on a 12S pack
+    np.testing.assert_allclose(off, np.array(ideal_noise.mag_motor_gauss_per_a) * amps, rtol=0.02)
+    assert 0.01 < np.linalg.norm(off) / np.linalg.norm(h.mag_ned_gauss) < 0.05
 
 
 def test_ideal_sensors_are_truth():
@@ -93,7 +137,7 @@ def test_gps_rate_fix_and_error():
     ned = np.array([geo.geodetic_to_ned(g.lat_deg, g.lon_deg, g.alt_m, *h.home[:3]) for g in good])
     assert np.all(np.abs(ned[:, :2]) < 5.0) and np.all(np.abs(ned[:, 2] + 0.196) < 7.5)
     vel = np.array([g.vel_n_m_s for g in good])
-    assert vel.std() == pytest.approx(0.1, rel=0.5)
+    assert vel.std() == pytest.approx(SENSOR_PROFILES["typical"].gps_vel_noise_m_s, rel=0.5)
 
 
 def test_gps_latency():
@@ -112,18 +156,6 @@ def test_gps_latency():
     assert g.vel_n_m_s[2] == pytest.approx(9.80665 * 0.8, abs=0.01)   # 0.2 s old
 
 
-def test_rotor_vibration_harmonics():
-    h = Helicopter(sensors="typical", rate_hz=200, seed=3)
-    h.reset_hover(30.0)
-    c = h.hover_trim()
-    acc = np.array([h.step(c)[0].accel_b_m_s2 for _ in range(2000)])
-    freqs = np.fft.rfftfreq(len(acc), 1 / 200)
-    one_rev = 1800 / 60
-    for axis, f0 in ((0, one_rev), (2, 2 * one_rev)):
-        spec = np.abs(np.fft.rfft(acc[:, axis] - acc[:, axis].mean()))
-        assert abs(freqs[np.argmax(spec)] - f0) < 0.5, (axis, freqs[np.argmax(spec)])
-
-
 def test_noise_is_seeded():
     _, a = _collect("typical", n=50, seed=7)
     _, b = _collect("typical", n=50, seed=7)
@@ -139,3 +171,24 @@ def test_airspeed_is_the_dynamic_pressure_along_the_nose():
     assert s.diff_pressure_hpa == pytest.approx(0.5 * rho * 64.0 / 100.0, rel=1e-2)   # the skids give a little
     tail = Helicopter(sensors="ideal", wind=(8.0, hdg + 180.0, 0.0))
     assert tail.step(INITIAL_COMMAND)[0].diff_pressure_hpa < 0           # wind from behind
+
+
+def test_hover_accelerometer_lines_sit_where_sampling_theory_puts_them():
+    """Each rotor line at its alias (folded at 120 Hz) with the anti-alias filter's and the average's gain;
+    rotor stopped: the floor alone.  docs/img/imu_spectrum.png is this spectrum."""
+    from tests.plant.imu_spectrum import band_amplitude, hover_spectrum
+    f, amp, pxx, lines, _ = hover_spectrum(True)
+    assert {round(ln["alias_hz"]) for ln in lines} >= {29, 59}          # 1/rev and 2/rev stay below Nyquist
+    tail = next(ln for ln in lines if ln["name"] == "tail")
+    assert 125 < tail["f_hz"] < 135 and 5 < tail["alias_hz"] < 15       # 4.5/rev folds to |f - 120 Hz|
+    f0, amp0, pxx0, _, _ = hover_spectrum(False)
+    for ln in lines:
+        k, fa = ln["axis"], ln["alias_hz"]
+        got = band_amplitude(f, pxx, k, fa)
+        assert got == pytest.approx(ln["amp_m_s2"], rel=0.3), ln
+        near = np.abs(f - fa) <= 1.5
+        assert amp[near, k].max() > 20 * np.median(amp0[:, k]), ln          # a line, well over the floor
+        assert band_amplitude(f0, pxx0, k, fa) < 0.05 * ln["amp_m_s2"]     # rotor stopped: no line
+    # with the rotor stopped the spectrum is flat: no bin stands out of the floor
+    for k in range(3):
+        assert amp0[:, k].max() < 4 * np.median(amp0[:, k])
