@@ -267,7 +267,8 @@ class Helicopter:
             om_cmd = (1.2 if thr > 1.2 * P.THR_NOM else thr / P.THR_NOM) * P.MR_OMEGA_NOM
             # droop under load and head-speed jitter (a Gauss-Markov wander of the set speed)
             self.jitter = self.jitter * self._jit_phi + self._jit_kick * self._gov_noise.next()[0]
-            om_cmd = om_cmd * (1.0 + self.jitter) - P.GOV_DROOP_RAD_S_NM * self.q_eng
+            # the droop follows the governor's integral (the steady load), not its fast proportional part
+            om_cmd = om_cmd * (1.0 + self.jitter) - P.GOV_DROOP_RAD_S_NM * self.gov_int
             if om_cmd > self.om_target:
                 base = self.om_target if self.om_target > 0.0 else om   # re-engage at the current speed
                 self.om_target = min(om_cmd, base + P.GOV_RAMP_RAD_S2 * dt)

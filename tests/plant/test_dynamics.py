@@ -119,7 +119,7 @@ def test_energy_and_angular_momentum_conserved_without_aero():
 # ---------------------------------------------------------------- trim, step size, signs
 
 def test_hover_trim_holds():
-    h = Helicopter()
+    h = Helicopter(params=dataclasses.replace(TREX600, GOV_JITTER=0.0))   # the head-speed jitter is a disturbance
     h.reset_hover(9.144)
     c = h.hover_trim()
     assert c.armed and c.throttle == TREX600.THR_NOM
@@ -130,7 +130,8 @@ def test_hover_trim_holds():
     assert max(abs(x) for x in s[10:13]) < 1e-3
     assert max(abs(x) for x in s[3:6]) < 5e-3
     assert s[2] == pytest.approx(-9.144, abs=5e-3)
-    assert h.rotor_rpm == pytest.approx(1800.0, abs=1.0)
+    assert h.rotor_rpm == pytest.approx(h.trim["om"] * 30 / math.pi, abs=1.0)
+    assert 1740 < h.rotor_rpm < 1790                          # the governor droops 1-3 % under the hover load
     assert not h.on_ground and not h.crashed
 
 
@@ -186,7 +187,27 @@ def test_servo_rate_limit_and_delay():
     step = TREX600.SERVO_RATE_S / 120
     assert seen[nd - 1] == [0.0] * 4 if nd else True
     assert seen[nd][0] == pytest.approx(step)
+    assert seen[nd][3] == pytest.approx(TREX600.SERVO_TAIL_RATE_S / 120)   # the faster tail servo
     assert seen[-1] == [1.0, 1.0, 1.0, 1.0]          # travel limit on the tail
+
+
+def test_servo_dead_band_and_slop():
+    h = Helicopter(rate_hz=120)
+    db, slop = TREX600.SERVO_DEADBAND, TREX600.SERVO_SLOP
+    off = ActuatorCommand(0, (0.0, 0.0, 0.0), 0.0, 0.0, False)
+    for x in (0.5 * db, 0.9 * db):                   # inside the dead band: the servo does not move
+        for _ in range(5):
+            h.step(ActuatorCommand(0, (x, 0.0, 0.0), 0.0, 0.0, False))
+        assert h.servo[0] == 0.0 and h.linkage[0] == 0.0
+    for _ in range(5):
+        h.step(ActuatorCommand(0, (0.05, 0.0, 0.0), 0.0, 0.0, False))
+    assert h.servo[0] == pytest.approx(0.05)
+    assert h.linkage[0] == pytest.approx(0.05 - 0.5 * slop)      # the linkage trails by half the slop
+    for _ in range(5):
+        h.step(ActuatorCommand(0, (0.05 - 0.8 * slop, 0.0, 0.0), 0.0, 0.0, False))
+    assert h.servo[0] == pytest.approx(0.05 - 0.8 * slop)
+    assert h.linkage[0] == pytest.approx(0.05 - 0.5 * slop)      # reversing inside the slop moves nothing
+    h.step(off)
 
 
 def test_spool_up_takes_seconds_and_the_heli_stays_put():
@@ -198,7 +219,8 @@ def test_spool_up_takes_seconds_and_the_heli_stays_put():
         rpm.append(h.rotor_rpm)
     t90 = next(i for i, r in enumerate(rpm) if r > 0.9 * 1800) / 120
     assert 3.0 < t90 < 8.0
-    assert rpm[-1] == pytest.approx(1800, abs=5)
+    droop = TREX600.GOV_DROOP_RAD_S_NM * h.gov_int * 30 / math.pi          # rpm lost to the governor's droop
+    assert 5 < droop < 40 and rpm[-1] == pytest.approx(1800 - droop, abs=5)
     assert h.on_ground and not h.crashed
     assert abs(math.degrees(euler(h)[2] - yaw0)) < 3.0
     assert math.hypot(h.s[0], h.s[1]) < 0.05
