@@ -108,7 +108,7 @@ PARAMS: tuple[ParamDef, ...] = (
              "eqs. (49)-(50) (A5, A8)"),
     ParamDef("POS_KI", 0.08, 0.0, 1.0, "rad/(m s)", "desired tilt per m s of position integral",
              "0.0006 \"deg\"", "Sec. VI.B (A8)"),
-    ParamDef("ROLL_TRIM", 0.118, -0.3, 0.3, "rad", "K_phiSS: steady roll against the tail-rotor side force",
+    ParamDef("ROLL_TRIM", 0.078, -0.3, 0.3, "rad", "K_phiSS: steady roll against the tail-rotor side force",
              "K_phiSS (no value)", "eq. (49)"),
     ParamDef("ATT_TILT_MAX", 0.35, 0.05, 0.8, "rad", "limit of the desired roll and pitch", "", ""),
     # ---- inner attitude loops, 12 Hz (Fig. 16)
@@ -116,8 +116,8 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("ATT_KD", 0.12, 0.0, 2.0, "s/rad", "cyclic per rad/s of roll/pitch rate", "not given", "Fig. 16"),
     ParamDef("ATT_KI", 0.0, 0.0, 5.0, "1/(rad s)", "cyclic per rad s of roll/pitch error integral", "", ""),
     ParamDef("ATT_INT_MAX", 0.1, 0.0, 0.5, "", "cyclic authority of the attitude integrators", "", ""),
-    ParamDef("ATT_LAT_BIAS", 0.121, -0.5, 0.5, "", "lateral cyclic bias (trim)", "\"plus a bias\"", "Sec. VI.B"),
-    ParamDef("ATT_LON_BIAS", 0.0, -0.5, 0.5, "", "longitudinal cyclic bias (trim)", "\"plus a bias\"",
+    ParamDef("ATT_LAT_BIAS", 0.065, -0.5, 0.5, "", "lateral cyclic bias (trim)", "\"plus a bias\"", "Sec. VI.B"),
+    ParamDef("ATT_LON_BIAS", -0.019, -0.5, 0.5, "", "longitudinal cyclic bias (trim)", "\"plus a bias\"",
              "Sec. VI.B"),
     ParamDef("ATT_CYC_MAX", 0.6, 0.05, 1.0, "", "cyclic limit before the CCPM mixer", "", ""),
     # ---- altitude -> collective, 12 Hz (Fig. 16)
@@ -129,7 +129,7 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("ALT_INT_MAX", 75 * _FT, 0.0, 200.0, "m s", "altitude integral limit", "75 (ft s)",
              "App. Int_Alt (A4)"),
     ParamDef("ALT_RATE_TAU", 0.5, 0.05, 5.0, "s", "baro climb-rate observer time constant", "", ""),
-    ParamDef("COL_HOVER", 0.178, -1.0, 1.0, "", "collective feed-forward at hover (plate units)", "", ""),
+    ParamDef("COL_HOVER", 0.254, -1.0, 1.0, "", "collective feed-forward at hover (plate units)", "", ""),
     ParamDef("COL_MIN", -1.0, -1.0, 1.0, "", "collective lower limit in flight", "", ""),
     ParamDef("COL_MAX", 1.0, -1.0, 1.0, "", "collective upper limit", "", ""),
     ParamDef("COL_GROUND", -0.5, -1.0, 1.0, "", "collective on the ground and while spooling up", "", ""),
@@ -146,7 +146,7 @@ PARAMS: tuple[ParamDef, ...] = (
              "1.75*0.125", "App. Tail Switch"),
     ParamDef("TAIL_SW_HOLD", 2, 0, 12, "", "Tail Switch: most samples held in a row (0 = filter off)", "",
              "", integer=True),
-    ParamDef("TAIL_TRIM", -0.014, -1.0, 1.0, "", "tail servo trim carrying the main-rotor torque", "", ""),
+    ParamDef("TAIL_TRIM", -0.099, -1.0, 1.0, "", "tail servo trim carrying the main-rotor torque", "", ""),
     ParamDef("TAIL_COL_FF", 0.2, -2.0, 2.0, "", "tail feed-forward per unit collective above COL_HOVER (torque)",
              "", ""),
     # ---- throttle / rotor speed
