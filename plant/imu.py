@@ -4,17 +4,17 @@ Inside one HIL period of length dt the sensor takes ``N = ceil(1000 Hz * dt)``
 samples (1080 Hz at 120 Hz, 1000 Hz at 200 Hz).  Each sub-sample is the truth
 (linearly interpolated between the previous and the current sample time) plus
 rotor-locked vibration plus a white floor (the noise density times
-sqrt(f_internal / 2)); it passes the sensor's anti-alias low-pass (Butterworth,
-order and corner per profile: an RC pole on a 2008 analogue ADXL330 / ADXRS300,
-a digital low-pass on a current MEMS), and the HIL value is the mean of the
-filtered sub-samples, as a delta-v / delta-angle IMU reports it.
+sqrt(f_internal / 2)); it passes the anti-alias low-pass (Butterworth, order
+and corner per profile: the RC poles of a 2008 analogue ADXL330 / ADXRS300 at
+50 Hz, a current MEMS's digital low-pass), and the HIL value is the mean of
+the filtered sub-samples, as a delta-v / delta-angle IMU reports it.
 
 The filter and the average are linear, so for a block of N inputs ``U`` and the
 filter state ``x`` one matrix gives both the block mean and the next state::
 
     [mean; x'] = W @ [x; U]          (W is (1 + n) x (n + N), built once)
 
-which makes the whole 1 kHz chain two small numpy products per HIL sample.
+which makes the whole 1 kHz chain about fifteen small numpy operations per HIL sample.
 
 Vibration (amplitudes at nominal rotor speed, scaled with (Omega/Omega_nom)^2):
 main-rotor 1/rev (x, y: imbalance), 2/rev (z, and a little x, y: the two-blade
@@ -62,8 +62,24 @@ def block_filter_matrix(order: int, corner_hz: float, fs_hz: float, n: int) -> t
     return W, ns
 
 
+_GRID = 16384           # points of the line-response table over one period of K (2 pi N rad)
+
+
 class InertialSensors:
-    """Accelerometer and gyro of one profile; ``sample`` gives the HIL-rate values."""
+    """Accelerometer and gyro of one profile; ``sample`` gives the HIL-rate values.
+
+    Both sit behind the same anti-alias low-pass; g-sensitivity is folded in once
+    (the gyro columns of the truth, of the vibration amplitudes and of the
+    sub-sample noise carry ``g_sens`` times the accelerometer's).
+
+    The block matrix ``W`` is applied in closed form, in floats: for the truth
+    (interpolated linearly, so only ``W 1`` and ``W frac`` matter), for the white
+    noise (the sub-sample noise is drawn in blocks and pushed through ``W`` with
+    one numpy product per block), and for each vibration line, whose sub-samples
+    are ``exp(i h (psi0 + delta f_j))``: ``W`` applied to them is
+    ``exp(i h psi0) K(h delta)`` with ``K(theta) = sum_j W_j exp(i theta f_j)``
+    tabulated once (the rotor speed is taken as constant within one HIL period).
+    """
 
     def __init__(self, prof: SensorProfile, rng: np.random.Generator, rate_hz: float, tr_gear: float):
         self.prof = prof
@@ -71,76 +87,88 @@ class InertialSensors:
         dt = 1.0 / rate_hz
         self.n = n = max(1, math.ceil(IMU_INTERNAL_HZ * dt - 1e-9))
         self.fs = fs = n * rate_hz
-        self.frac = (np.arange(1, n + 1) / n)[:, None]                 # (n, 1) sub-sample times / dt
-        self.Wa, na = block_filter_matrix(prof.accel_lpf_order, prof.accel_lpf_hz, fs, n)
-        self.Wg, ng = block_filter_matrix(prof.gyro_lpf_order, prof.gyro_lpf_hz, fs, n)
-        self.na, self.ng = na, ng
-        self.Ba = np.zeros((na + n, 3))          # [filter state; sub-sample inputs]
-        self.Bg = np.zeros((ng + n, 3))
-        self.harm = np.array([1.0, 2.0, tr_gear])
-        # amplitude matrices: rows (1/rev, 2/rev, tail) x axes (x, y, z); cos and sin parts
-        v1, v2, vt = prof.vib_1rev_m_s2, prof.vib_2rev_m_s2, prof.vib_tail_m_s2
-        acc_c = np.array([[v1, 0.0, 0.0], [0.3 * v2, 0.3 * v2, 0.0], [0.0, 0.0, 0.4 * vt]])
-        acc_s = np.array([[0.0, v1, 0.0], [0.0, 0.0, v2], [0.0, vt, 0.0]])
-        vg = prof.vib_gyro_rad_s
-        gs = prof.gyro_g_sens_rad_s_per_m_s2
-        gyr_c = np.array([[0.0, vg, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, vg]])
-        gyr_s = np.array([[vg, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-        self.amp_a = np.vstack([acc_c, acc_s])          # (6, 3) against [cos h psi; sin h psi]
-        self.amp_g = np.vstack([gyr_c, gyr_s])
-        self.vib = bool(np.any(self.amp_a) or np.any(self.amp_g))
-        self.g_sens = gs
+        frac = np.arange(1, n + 1) / n                               # sub-sample times / dt
+        W, ns = block_filter_matrix(prof.imu_lpf_order, prof.imu_lpf_hz, fs, n)
+        self.W, self.ns = W, ns
+        Wx, Wu = W[:, :ns], W[:, ns:]
+        self.rows = rows = 1 + ns
+        g1, gf = Wu.sum(axis=1), Wu @ frac
+        self.M1 = np.hstack([Wx, (g1 - gf)[:, None], gf[:, None]])     # @ [state; previous; current]
+        period = 2.0 * math.pi * n                                  # K(theta) repeats (f_j = (j + 1) / n)
+        theta = np.linspace(0.0, period, _GRID + 1)
+        K = Wu @ np.exp(1j * np.outer(frac, theta))                 # (rows, grid + 1)
+        self.Kre, self.Kim = K.real.tolist(), K.imag.tolist()
+        self.inv_dth = _GRID / period
+        self.harm = (1.0, 2.0, float(tr_gear))
+        gs = self.g_sens = prof.gyro_g_sens_rad_s_per_m_s2
+        # amplitudes: rows [cos h1, cos h2, cos tail, sin h1, sin h2, sin tail], columns ax ay az gx gy gz
+        v1, v2, vt, vg = prof.vib_1rev_m_s2, prof.vib_2rev_m_s2, prof.vib_tail_m_s2, prof.vib_gyro_rad_s
+        acc = np.array([[v1, 0.0, 0.0], [0.3 * v2, 0.3 * v2, 0.0], [0.0, 0.0, 0.4 * vt],
+                        [0.0, v1, 0.0], [0.0, 0.0, v2], [0.0, vt, 0.0]])
+        gyr = np.array([[0.0, vg, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, vg],
+                        [vg, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+        self.AMP = np.hstack([acc, gyr + gs * acc])
+        self.vib = bool(np.any(self.AMP))
         # the white floor per sub-sample, from the noise density
         root = math.sqrt(0.5 * fs)
         self.sig = np.array([prof.accel_nd_m_s2_rthz * root] * 3 + [prof.gyro_nd_rad_s_rthz * root] * 3)
         self.white = bool(np.any(self.sig))
-        self._z = np.zeros((0, 6))
-        self._zi = 0
+        self._wu = Wu
+        self._nz: list = []
+        self._nzi = 0
         sgn = rng.standard_normal(6)
         self.accel_bias = tuple(float(x) * prof.accel_bias_m_s2 for x in sgn[:3])
         self.gyro_bias = [float(x) * prof.gyro_bias_rad_s for x in sgn[3:]]
         self.rw_kick = prof.gyro_bias_rw_rad_s_rts * math.sqrt(dt)
-        self._rw = np.zeros((0, 3))
+        self._rw: list = []
         self._rwi = 0
-        self.prev = None                           # truth (f_b, w_b) at the previous sample time
+        self.x = list(np.zeros((ns, 6)))           # filter state rows (numpy)
+        self.prev = None                           # truth (f_b, w_b + g_sens f_b) at the previous sample time
         self.psi_prev = 0.0
 
     def _noise(self) -> np.ndarray:
-        n = self.n
-        if self._zi + n > len(self._z):
-            self._z = self.rng.standard_normal((_ROWS * n, 6)) * self.sig
-            self._zi = 0
-        z = self._z[self._zi:self._zi + n]
-        self._zi += n
-        return z
+        """The next sample's sub-sample noise through W, (rows, 6)."""
+        if self._nzi >= len(self._nz):
+            z = self.rng.standard_normal((_ROWS, self.n, 6)) * self.sig
+            z[:, :, 3:] += self.g_sens * z[:, :, :3]
+            self._nz = list(np.einsum("rj,kjc->krc", self._wu, z))
+            self._nzi = 0
+        out = self._nz[self._nzi]
+        self._nzi += 1
+        return out
 
     def sample(self, f_b, w_b, psi: float, om_ratio: float):
         """(accel m/s^2, gyro rad/s) at the HIL rate; ``psi`` the rotor azimuth at the sample time."""
-        cur = np.array((*f_b, *w_b))
+        gs = self.g_sens
+        fx, fy, fz = f_b
+        cur = (fx, fy, fz, w_b[0] + gs * fx, w_b[1] + gs * fy, w_b[2] + gs * fz)
         prev = self.prev if self.prev is not None else cur
         self.prev = cur
-        u = prev + (cur - prev) * self.frac                                 # (n, 6) truth
+        out = self.M1 @ np.array((*self.x, prev, cur))
         if self.white:
-            u = u + self._noise()
+            out += self._noise()
         if self.vib and om_ratio > 0.0:
             dpsi = psi - self.psi_prev
             if dpsi < 0.0:
                 dpsi += 4.0 * math.pi                                       # psi is kept modulo 4 pi
-            ang = (self.psi_prev + dpsi * self.frac) * self.harm            # (n, 3)
-            cs = np.hstack([np.cos(ang), np.sin(ang)])                      # (n, 6)
             s2 = om_ratio * om_ratio
-            u[:, :3] += (cs @ self.amp_a) * s2
-            u[:, 3:] += (cs @ self.amp_g) * s2
+            p0 = self.psi_prev
+            re_rows = [[] for _ in range(self.rows)]
+            im_rows = [[] for _ in range(self.rows)]
+            for h in self.harm:
+                th = (h * dpsi * self.inv_dth) % _GRID
+                i = int(th)
+                t = th - i
+                c0, s0 = math.cos(h * p0) * s2, math.sin(h * p0) * s2
+                for r in range(self.rows):
+                    kr, ki = self.Kre[r], self.Kim[r]
+                    re = kr[i] + t * (kr[i + 1] - kr[i])
+                    im = ki[i] + t * (ki[i + 1] - ki[i])
+                    re_rows[r].append(re * c0 - im * s0)                    # the cos part of the line
+                    im_rows[r].append(re * s0 + im * c0)                    # the sin part
+            out += np.array([a + b for a, b in zip(re_rows, im_rows)]) @ self.AMP
         self.psi_prev = psi
-        if self.g_sens:
-            u[:, 3:] += self.g_sens * u[:, :3]          # g-sensitivity: gravity, manoeuvre and vibration
-        Ba, Bg, na, ng = self.Ba, self.Bg, self.na, self.ng
-        Ba[na:] = u[:, :3]
-        Bg[ng:] = u[:, 3:]
-        oa = self.Wa @ Ba
-        og = self.Wg @ Bg
-        Ba[:na] = oa[1:]
-        Bg[:ng] = og[1:]
+        self.x = out[1:]
         gb = self.gyro_bias
         if self.rw_kick:
             if self._rwi >= len(self._rw):
@@ -151,9 +179,9 @@ class InertialSensors:
             gb[0] += z[0]
             gb[1] += z[1]
             gb[2] += z[2]
-        a, g = oa[0].tolist(), og[0].tolist()
+        a = out[0].tolist()
         ab = self.accel_bias
-        return ((a[0] + ab[0], a[1] + ab[1], a[2] + ab[2]), (g[0] + gb[0], g[1] + gb[1], g[2] + gb[2]))
+        return ((a[0] + ab[0], a[1] + ab[1], a[2] + ab[2]), (a[3] + gb[0], a[4] + gb[1], a[5] + gb[2]))
 
 
 def alias_hz(f_hz: float, fs_hz: float) -> float:
@@ -162,16 +190,15 @@ def alias_hz(f_hz: float, fs_hz: float) -> float:
     return min(r, fs_hz - r)
 
 
-def line_gain(prof: SensorProfile, which: str, f_hz: float, rate_hz: float) -> float:
+def line_gain(prof: SensorProfile, f_hz: float, rate_hz: float) -> float:
     """Amplitude gain of the anti-alias filter and the block average for a line at ``f_hz`` (before sampling).
 
-    ``which`` is "accel" or "gyro"; the gain is what the HIL sample keeps of a
-    vibration line, which then appears at ``alias_hz(f_hz, rate_hz)``.
+    The gain is what the HIL sample keeps of a vibration line, which then
+    appears at ``alias_hz(f_hz, rate_hz)``.
     """
     n = max(1, math.ceil(IMU_INTERNAL_HZ / rate_hz - 1e-9))
     fs = n * rate_hz
-    order, corner = ((prof.accel_lpf_order, prof.accel_lpf_hz) if which == "accel"
-                     else (prof.gyro_lpf_order, prof.gyro_lpf_hz))
+    order, corner = prof.imu_lpf_order, prof.imu_lpf_hz
     w = 2.0 * math.pi * f_hz / fs
     h = 1.0
     if order > 0 and corner < 0.5 * fs:

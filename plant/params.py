@@ -136,13 +136,11 @@ class SensorProfile:
     """Sensor hardware per profile; every number's source is in docs/plant.md (Sensors)."""
     name: str
     # accelerometer / gyro: white floor as a noise density, anti-alias low-pass (order 0 = none)
+    imu_lpf_order: int = 0
+    imu_lpf_hz: float = 0.0
     accel_nd_m_s2_rthz: float = 0.0
-    accel_lpf_order: int = 0
-    accel_lpf_hz: float = 0.0
     accel_bias_m_s2: float = 0.0       # per axis, 1 sigma, drawn from the seed
     gyro_nd_rad_s_rthz: float = 0.0
-    gyro_lpf_order: int = 0
-    gyro_lpf_hz: float = 0.0
     gyro_bias_rad_s: float = 0.0       # per axis, 1 sigma, drawn from the seed
     gyro_bias_rw_rad_s_rts: float = 0.0    # bias random walk, rad/s per sqrt(s)
     gyro_g_sens_rad_s_per_m_s2: float = 0.0
@@ -181,8 +179,8 @@ class SensorProfile:
     @property
     def hardware(self) -> bool:
         """False for ``ideal``: the inertial sensors return the truth untouched."""
-        return bool(self.accel_nd_m_s2_rthz or self.gyro_nd_rad_s_rthz or self.accel_lpf_order
-                    or self.gyro_lpf_order or self.vib_1rev_m_s2 or self.vib_2rev_m_s2 or self.vib_tail_m_s2
+        return bool(self.accel_nd_m_s2_rthz or self.gyro_nd_rad_s_rthz or self.imu_lpf_order
+                    or self.vib_1rev_m_s2 or self.vib_2rev_m_s2 or self.vib_tail_m_s2
                     or self.vib_gyro_rad_s or self.gyro_g_sens_rad_s_per_m_s2)
 
 
@@ -194,8 +192,9 @@ SENSOR_PROFILES = {
     # a current hobby autopilot, well mounted (ICM-20602-class IMU, MS5611 baro, u-blox M8 GPS)
     "typical": SensorProfile(
         "typical",
-        accel_nd_m_s2_rthz=100 * _UG, accel_lpf_order=2, accel_lpf_hz=100.0, accel_bias_m_s2=0.05,
-        gyro_nd_rad_s_rthz=0.004 * _DEG, gyro_lpf_order=2, gyro_lpf_hz=100.0, gyro_bias_rad_s=0.003,
+        imu_lpf_order=2, imu_lpf_hz=100.0,
+        accel_nd_m_s2_rthz=100 * _UG, accel_bias_m_s2=0.05,
+        gyro_nd_rad_s_rthz=0.004 * _DEG, gyro_bias_rad_s=0.003,
         gyro_bias_rw_rad_s_rts=2e-5, gyro_g_sens_rad_s_per_m_s2=0.1 * _DEG / G_M_S2,
         vib_1rev_m_s2=0.4, vib_2rev_m_s2=0.8, vib_tail_m_s2=0.5, vib_gyro_rad_s=0.01,
         # hard iron of 29 % of the 0.49 G field before PREFLIGHT_CALIBRATION (mag); soft iron 1-3 %
@@ -207,14 +206,15 @@ SENSOR_PROFILES = {
         gps_jump_interval_s=600.0, gps_jump_m=0.5,
         gps_latency_s=0.2, gps_ttff_s=1.0, gps_satellites=14, gps_rate_hz=5.0),
     # The report's levels (interfaces.md 11: accel 0.30 g, mag 2 %, gyro 0.25 deg/s noise + 0.25 deg/s
-    # bias) on 2008-class parts: ADXL330 accelerometer (RC 50 Hz), ADXRS-class gyro (40 Hz), hard-mounted
+    # bias) on 2008-class parts: ADXL330 accelerometer and ADXRS-class gyro, both behind RC poles at 50 Hz, hard-mounted
     # on the frame, so the 0.30 g is mostly rotor vibration over the ADXL330 floor; an HMC-class compass
     # calibrated on the ground (no hard iron) that feels the motor current; an MPX-class baro in the
     # downwash; a 2008 single-frequency GPS (u-blox 5 / SiRF III class: 2.5 m CEP, wandering over minutes).
     "report": SensorProfile(
         "report",
-        accel_nd_m_s2_rthz=280 * _UG, accel_lpf_order=1, accel_lpf_hz=50.0, accel_bias_m_s2=0.05,
-        gyro_nd_rad_s_rthz=0.043 * _DEG, gyro_lpf_order=1, gyro_lpf_hz=40.0, gyro_bias_rad_s=0.25 * _DEG,
+        imu_lpf_order=1, imu_lpf_hz=50.0,
+        accel_nd_m_s2_rthz=280 * _UG, accel_bias_m_s2=0.05,
+        gyro_nd_rad_s_rthz=0.041 * _DEG, gyro_bias_rad_s=0.25 * _DEG,
         gyro_bias_rw_rad_s_rts=0.005 * _DEG, gyro_g_sens_rad_s_per_m_s2=0.2 * _DEG / G_M_S2,
         vib_1rev_m_s2=5.0, vib_2rev_m_s2=11.5, vib_tail_m_s2=15.0, vib_gyro_rad_s=0.3 * _DEG,
         mag_noise_frac=0.02, mag_soft_iron=(0.02, -0.015, 0.01, 0.01, 0.005, 0.0),

@@ -44,7 +44,7 @@ def hover_spectrum(rotor: bool = True, seconds: float = 40.0, seed: int = 3, sen
         f_line = f_rot * (k if k is not None else h.P.TR_GEAR)
         a0 = getattr(prof, attr) * share * (float(np.mean(rpm)) / (h.P.MR_OMEGA_NOM * 30 / np.pi)) ** 2
         lines.append({"name": name, "axis": axis, "f_hz": f_line, "alias_hz": alias_hz(f_line, RATE_HZ),
-                      "amp_m_s2": a0 * line_gain(prof, "accel", f_line, RATE_HZ)})
+                      "amp_m_s2": a0 * line_gain(prof, f_line, RATE_HZ)})
     return f, amp, pxx, lines, e
 
 

@@ -11,6 +11,7 @@ from plant.model import Helicopter
 from plant.params import SENSOR_PROFILES
 
 N = 4800      # 40 s at 120 Hz, on the ground, rotor stopped
+TREX600_OM = 1800.0 * 2.0 * math.pi / 60.0
 
 
 def _collect(profile, n=N, rate=120, seed=1):
@@ -192,3 +193,41 @@ def test_hover_accelerometer_lines_sit_where_sampling_theory_puts_them():
     # with the rotor stopped the spectrum is flat: no bin stands out of the floor
     for k in range(3):
         assert amp0[:, k].max() < 4 * np.median(amp0[:, k])
+
+
+def test_imu_equals_explicit_1khz_sampling_through_its_filter():
+    """plant.imu's closed form = sub-samples at 1080 Hz, scipy's lfilter with the RC pole, block means."""
+    import dataclasses
+    from scipy import signal
+    from plant.imu import InertialSensors
+    prof = dataclasses.replace(SENSOR_PROFILES["report"], accel_nd_m_s2_rthz=0.0, gyro_nd_rad_s_rthz=0.0,
+                               accel_bias_m_s2=0.0, gyro_bias_rad_s=0.0, gyro_bias_rw_rad_s_rts=0.0)
+    imu = InertialSensors(prof, np.random.default_rng(0), 120.0, 4.5)
+    n, fs = imu.n, imu.fs
+    assert n == 9 and fs == 1080.0
+    om = 184.0                                        # rad/s, held
+    k = np.arange(1, 241)
+    f_b = np.column_stack([0.3 * np.sin(2 * k / 120), 0.1 * k / 120, -9.8 + 0.2 * np.cos(5 * k / 120)])
+    w_b = np.column_stack([0.2 * np.sin(3 * k / 120), 0.05 * np.ones_like(k), 0.1 * np.cos(k / 120)])
+    psi = (om * k / 120) % (4 * np.pi)
+    got = np.array([np.r_[imu.sample(tuple(f_b[i]), tuple(w_b[i]), psi[i], om / TREX600_OM)] for i in range(len(k))])
+    # the reference: explicit sub-samples (truth interpolated from the previous sample), vibration, filter, means
+    tj = np.arange(1, n * len(k) + 1) / fs
+    ks = (np.arange(n * len(k)) // n)
+    fr = ((np.arange(n * len(k)) % n) + 1) / n
+    prev = lambda a: np.vstack([a[:1], a[:-1]])                                        # noqa: E731
+    truth = np.hstack([f_b, w_b])
+    u = prev(truth)[ks] + (truth - prev(truth))[ks] * fr[:, None]
+    ang = om * tj
+    v1, v2, vt, vg = prof.vib_1rev_m_s2, prof.vib_2rev_m_s2, prof.vib_tail_m_s2, prof.vib_gyro_rad_s
+    s2 = (om / TREX600_OM) ** 2
+    acc_v = s2 * np.column_stack([v1 * np.cos(ang) + 0.3 * v2 * np.cos(2 * ang),
+                                  v1 * np.sin(ang) + 0.3 * v2 * np.cos(2 * ang) + vt * np.sin(4.5 * ang),
+                                  v2 * np.sin(2 * ang) + 0.4 * vt * np.cos(4.5 * ang)])
+    gyr_v = s2 * np.column_stack([vg * np.sin(ang), vg * np.cos(ang), vg * np.cos(4.5 * ang)])
+    u[:, :3] += acc_v
+    u[:, 3:] += gyr_v + prof.gyro_g_sens_rad_s_per_m_s2 * u[:, :3]
+    b, a = signal.butter(prof.imu_lpf_order, prof.imu_lpf_hz, fs=fs)
+    y = signal.lfilter(b, a, u, axis=0)
+    ref = y.reshape(len(k), n, 6).mean(axis=1)
+    np.testing.assert_allclose(got, ref, atol=2e-4 * np.abs(ref).max())
