@@ -108,7 +108,8 @@ def failures(f: dict) -> list[str]:
 
 def fly(out: Path, seed: int) -> tuple[dict, dict]:
     with contextlib.redirect_stdout(io.StringIO()):
-        s = report_flight(out, speedup=0, seed=seed, sensors="report", wind="3,270,1", log=lambda *_: None)
+        s = report_flight(out, speedup=0, seed=seed, sensors="report", wind="3,270,1", log=lambda *_: None,
+                          start_timeout_s=120.0)
     return s, flight_figures(out, s)
 
 
