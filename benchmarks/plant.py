@@ -8,7 +8,9 @@
 3. the real plant process over UDP on 127.0.0.1 with the minimal responder
    process (``python -m plant.responder``), for two pipeline depths.
 
-Target (issue 3): the plant alone >= 150x real time at a 200 Hz sensor rate.
+Targets: the plant alone >= 150x real time at a 200 Hz sensor rate (issue 3), and at 120 Hz with
+the realistic IMU (issue 10: the ``report`` and ``typical`` profiles sample at >= 1 kHz through
+their anti-alias filter inside every step).
 """
 from __future__ import annotations
 
@@ -109,7 +111,8 @@ def main(argv=None):
     for rate in (200, 120):
         for prof in ("ideal", "typical", "report"):
             sps, x = best_of(lambda: bench_model(rate, prof, n // 4), 8)
-            print(f"{f'model.step, {rate} Hz, sensors {prof}':52s} {sps:9.0f} {x:8.1f}")
+            flag = "" if x >= 150.0 else "  (below the 150x target)"
+            print(f"{f'model.step, {rate} Hz, sensors {prof}':52s} {sps:9.0f} {x:8.1f}{flag}")
     for rate in (200, 120):
         sps, x = best_of(lambda: bench_in_memory(rate, n // 2))
         print(f"{f'lockstep server + responder in memory, {rate} Hz':52s} {sps:9.0f} {x:8.1f}")

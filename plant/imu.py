@@ -29,12 +29,41 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal
 
 from plant.params import SensorProfile
 
 IMU_INTERNAL_HZ = 1000.0
 _ROWS = 4096          # sub-sample noise rows drawn at a time
+
+
+def butter_lowpass(order: int, corner_hz: float, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Digital Butterworth low-pass (bilinear transform, prewarped), orders 1 and 2: ``(b, a)``.
+
+    The same coefficients as ``scipy.signal.butter(order, corner_hz, fs=fs_hz)``
+    (a test checks), without importing scipy.signal in the plant process.
+    """
+    k = math.tan(math.pi * corner_hz / fs_hz)
+    if order == 1:
+        return np.array([k, k]) / (1.0 + k), np.array([1.0, (k - 1.0) / (k + 1.0)])
+    if order == 2:
+        r2 = math.sqrt(2.0)
+        nrm = 1.0 / (1.0 + r2 * k + k * k)
+        b0 = k * k * nrm
+        return (np.array([b0, 2.0 * b0, b0]),
+                np.array([1.0, 2.0 * (k * k - 1.0) * nrm, (1.0 - r2 * k + k * k) * nrm]))
+    raise ValueError(f"anti-alias filter order {order}: 1 or 2")
+
+
+def _tf2ss(b: np.ndarray, a: np.ndarray):
+    """Controllable canonical state space of ``b(z)/a(z)`` (a[0] = 1, len(b) = len(a))."""
+    n = len(a) - 1
+    A = np.zeros((n, n))
+    A[0, :] = -a[1:]
+    A[1:, :-1] = np.eye(n - 1)
+    B = np.zeros(n)
+    B[0] = 1.0
+    C = b[1:] - a[1:] * b[0]
+    return A, B, C, float(b[0])
 
 
 def block_filter_matrix(order: int, corner_hz: float, fs_hz: float, n: int) -> tuple[np.ndarray, int]:
@@ -45,7 +74,7 @@ def block_filter_matrix(order: int, corner_hz: float, fs_hz: float, n: int) -> t
     """
     if order <= 0 or corner_hz >= 0.5 * fs_hz:
         return np.hstack([np.zeros((1, 0)), np.full((1, n), 1.0 / n)]), 0
-    A, B, C, D = signal.tf2ss(*signal.butter(order, corner_hz, fs=fs_hz))
+    A, B, C, D = _tf2ss(*butter_lowpass(order, corner_hz, fs_hz))
     ns = A.shape[0]
     B, C, D = B.reshape(ns, 1), C.reshape(1, ns), float(np.asarray(D).ravel()[0])
     W = np.zeros((1 + ns, ns + n))
@@ -97,7 +126,7 @@ class InertialSensors:
         period = 2.0 * math.pi * n                                  # K(theta) repeats (f_j = (j + 1) / n)
         theta = np.linspace(0.0, period, _GRID + 1)
         K = Wu @ np.exp(1j * np.outer(frac, theta))                 # (rows, grid + 1)
-        self.Kre, self.Kim = K.real.tolist(), K.imag.tolist()
+        self.K = K.tolist()                                         # complex, per row
         self.inv_dth = _GRID / period
         self.harm = (1.0, 2.0, float(tr_gear))
         gs = self.g_sens = prof.gyro_g_sens_rad_s_per_m_s2
@@ -107,8 +136,8 @@ class InertialSensors:
                         [0.0, v1, 0.0], [0.0, 0.0, v2], [0.0, vt, 0.0]])
         gyr = np.array([[0.0, vg, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, vg],
                         [vg, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-        self.AMP = np.hstack([acc, gyr + gs * acc])
-        self.vib = bool(np.any(self.AMP))
+        amp = np.hstack([acc, gyr + gs * acc])
+        self.vib = bool(np.any(amp))
         # the white floor per sub-sample, from the noise density
         root = math.sqrt(0.5 * fs)
         self.sig = np.array([prof.accel_nd_m_s2_rthz * root] * 3 + [prof.gyro_nd_rad_s_rthz * root] * 3)
@@ -122,8 +151,12 @@ class InertialSensors:
         self.rw_kick = prof.gyro_bias_rw_rad_s_rts * math.sqrt(dt)
         self._rw: list = []
         self._rwi = 0
-        self.x = list(np.zeros((ns, 6)))           # filter state rows (numpy)
-        self.prev = None                           # truth (f_b, w_b + g_sens f_b) at the previous sample time
+        # one product per sample: out = [M1 | Re P | Im P] @ [filter state; previous; current; AMP]
+        self.Z = np.zeros((ns + 2 + 6, 6))
+        self.Z[ns + 2:] = amp
+        self.M1rows = self.M1.tolist()
+        self.no_vib = [0.0] * 6
+        self.first = True
         self.psi_prev = 0.0
 
     def _noise(self) -> np.ndarray:
@@ -141,34 +174,37 @@ class InertialSensors:
         """(accel m/s^2, gyro rad/s) at the HIL rate; ``psi`` the rotor azimuth at the sample time."""
         gs = self.g_sens
         fx, fy, fz = f_b
-        cur = (fx, fy, fz, w_b[0] + gs * fx, w_b[1] + gs * fy, w_b[2] + gs * fz)
-        prev = self.prev if self.prev is not None else cur
-        self.prev = cur
-        out = self.M1 @ np.array((*self.x, prev, cur))
-        if self.white:
-            out += self._noise()
+        Z, ns = self.Z, self.ns
+        cur = (fx, fy, fz, w_b[0] + gs * fx, w_b[1] + gs * fy, w_b[2] + gs * fz)   # truth, g-sensitivity folded
+        Z[ns + 1] = cur
+        if self.first:
+            Z[ns] = cur
+            self.first = False
         if self.vib and om_ratio > 0.0:
             dpsi = psi - self.psi_prev
             if dpsi < 0.0:
                 dpsi += 4.0 * math.pi                                       # psi is kept modulo 4 pi
             s2 = om_ratio * om_ratio
             p0 = self.psi_prev
-            re_rows = [[] for _ in range(self.rows)]
-            im_rows = [[] for _ in range(self.rows)]
+            inv, K = self.inv_dth, self.K
+            pz = [[] for _ in range(self.rows)]
             for h in self.harm:
-                th = (h * dpsi * self.inv_dth) % _GRID
+                th = (h * dpsi * inv) % _GRID
                 i = int(th)
                 t = th - i
-                c0, s0 = math.cos(h * p0) * s2, math.sin(h * p0) * s2
-                for r in range(self.rows):
-                    kr, ki = self.Kre[r], self.Kim[r]
-                    re = kr[i] + t * (kr[i + 1] - kr[i])
-                    im = ki[i] + t * (ki[i + 1] - ki[i])
-                    re_rows[r].append(re * c0 - im * s0)                    # the cos part of the line
-                    im_rows[r].append(re * s0 + im * c0)                    # the sin part
-            out += np.array([a + b for a, b in zip(re_rows, im_rows)]) @ self.AMP
+                e = complex(math.cos(h * p0) * s2, math.sin(h * p0) * s2)   # the line's phase at psi0
+                for r, kr in enumerate(K):
+                    a = kr[i]
+                    pz[r].append((a + t * (kr[i + 1] - a)) * e)
+            y = [m + [z.real for z in q] + [z.imag for z in q] for m, q in zip(self.M1rows, pz)]
+        else:
+            y = [m + self.no_vib for m in self.M1rows]
+        out = np.array(y) @ Z
+        if self.white:
+            out += self._noise()
         self.psi_prev = psi
-        self.x = out[1:]
+        Z[:ns] = out[1:]
+        Z[ns] = Z[ns + 1]
         gb = self.gyro_bias
         if self.rw_kick:
             if self._rwi >= len(self._rw):
@@ -202,7 +238,8 @@ def line_gain(prof: SensorProfile, f_hz: float, rate_hz: float) -> float:
     w = 2.0 * math.pi * f_hz / fs
     h = 1.0
     if order > 0 and corner < 0.5 * fs:
-        b, a = signal.butter(order, corner, fs=fs)
-        h = abs(signal.freqz(b, a, worN=[w])[1][0])
+        b, a = butter_lowpass(order, corner, fs)
+        zk = np.exp(-1j * w * np.arange(len(a)))
+        h = abs((b @ zk) / (a @ zk))
     avg = abs(np.exp(-1j * w * np.arange(n)).sum()) / n
     return float(h * avg)

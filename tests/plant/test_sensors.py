@@ -231,3 +231,13 @@ def test_imu_equals_explicit_1khz_sampling_through_its_filter():
     y = signal.lfilter(b, a, u, axis=0)
     ref = y.reshape(len(k), n, 6).mean(axis=1)
     np.testing.assert_allclose(got, ref, atol=2e-4 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("order,corner", [(1, 50.0), (2, 100.0)])
+def test_anti_alias_filter_is_scipys_butterworth(order, corner):
+    from scipy import signal
+    from plant.imu import butter_lowpass
+    b, a = butter_lowpass(order, corner, 1080.0)
+    rb, ra = signal.butter(order, corner, fs=1080.0)
+    np.testing.assert_allclose(b, rb, rtol=1e-12)
+    np.testing.assert_allclose(a, ra, rtol=1e-12, atol=1e-15)
