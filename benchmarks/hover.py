@@ -82,7 +82,9 @@ def flight_figures(out_dir: Path, summary: dict) -> dict:
         "own_alt_max_m": float(np.abs(pos.v[sel, 3] - ALT_M).max()),
         "truth_p95_m": float(np.percentile(np.hypot(tned[:, 0], tned[:, 1]), 95)),
         "gps_p95_m": float(np.percentile(gerr, 95)),
-        "truth_alt_max_m": float(np.abs(tru.v[tsel, 5] - log.home.alt_m - ALT_M).max()),
+        # true height of the CG above where it rested before take-off (the baro's zero), not above
+        # HOME_POSITION's altitude, which is the GPS's first fix (metres of vertical error)
+        "truth_alt_max_m": float(np.abs(tru.v[tsel, 5] - tru.v[0, 5] - ALT_M).max()),
         "att_rms_deg": float(max(att.values())),
         "result": summary["result"],
     }
