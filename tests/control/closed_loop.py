@@ -165,6 +165,7 @@ class FlightResult:
     sched: dict
     tail_sat_frac: float
     max_tilt_deg: float
+    gps_err_m: np.ndarray | None = None    # the GPS's own horizontal error (issue 10: truth <= its 95 % + 1 m)
 
     def window(self, t0: float):
         k = self.t_s >= t0
@@ -183,7 +184,8 @@ class FlightResult:
                 "v_mean_m": float(v.mean()),
                 "att_rms_deg": float(np.sqrt(np.mean(self.att_err_deg[k] ** 2))),
                 "yaw_rms_deg": float(np.sqrt(np.mean(self.yaw_err_deg[k] ** 2))),
-                "crashed": self.crashed, "tail_sat": self.tail_sat_frac, "max_tilt_deg": self.max_tilt_deg}
+                "crashed": self.crashed, "tail_sat": self.tail_sat_frac, "max_tilt_deg": self.max_tilt_deg,
+                "gps95_m": float(np.percentile(self.gps_err_m[k], 95)) if self.gps_err_m is not None else None}
 
 
 def fly(duration_s: float = 80.0, start_ne_m=(60 * FT_M, -8 * FT_M), alt_m: float = 30 * FT_M,
@@ -233,6 +235,7 @@ def fly(duration_s: float = 80.0, start_ne_m=(60 * FT_M, -8 * FT_M), alt_m: floa
     t_s = np.empty(n)
     eh = np.empty(n)
     ec = np.empty(n)
+    eg = np.empty(n)
     evc = np.empty(n)
     hd = np.empty(n)
     ev = np.empty(n)
@@ -284,6 +287,7 @@ def fly(duration_s: float = 80.0, start_ne_m=(60 * FT_M, -8 * FT_M), alt_m: floa
         eh[i] = math.hypot(st[0] - target[0], st[1] - target[1])
         ge = heli.gps.err
         ec[i] = math.hypot(st[0] + ge[0] - target[0], st[1] + ge[1] - target[1])
+        eg[i] = math.hypot(ge[0], ge[1])
         ev[i] = -st[2] - alt_m
         evc[i] = ev[i] + heli.imu.baro_drift_m
         hd[i] = math.degrees(float(wrap_pi(truth.euler_rad[2] - sp.heading_rad)))
@@ -291,12 +295,12 @@ def fly(duration_s: float = 80.0, start_ne_m=(60 * FT_M, -8 * FT_M), alt_m: floa
         yaw[i] = math.degrees(float(wrap_pi(e.euler_rad[2] - truth.euler_rad[2])))
         max_tilt = max(max_tilt, math.degrees(max(abs(truth.euler_rad[0]), abs(truth.euler_rad[1]))))
         if heli.crashed and i > 0:
-            t_s, eh, ec, ev = t_s[:i + 1], eh[:i + 1], ec[:i + 1], ev[:i + 1]
+            t_s, eh, ec, ev, eg = t_s[:i + 1], eh[:i + 1], ec[:i + 1], ev[:i + 1], eg[:i + 1]
             evc, hd = evc[:i + 1], hd[:i + 1]
             att, yaw = att[:i + 1], yaw[:i + 1]
             break
     return FlightResult(t_s, eh, ev, ec, evc, hd, att, yaw, heli.crashed, sched.summary(),
-                        tail_sat / max(runs12, 1), max_tilt)
+                        tail_sat / max(runs12, 1), max_tilt, eg)
 
 
 if __name__ == "__main__":
@@ -383,8 +387,8 @@ def fly_vehicle(seed: int = 1, arm_at_s: float = 5.0, heading_deg: float = -142.
     scheduler), from the ground: arm at ``arm_at_s``, take off to 30 ft over home, reposition 60 ft S /
     8 ft E at ``heading_deg``; the command from sample k acts from sample k + 2 (HIL latency).
 
-    Returns ``(h95_m, alt_max_m, tilt_max_deg)`` (truth) over ``hover_s`` after ``settle_s``, or None
-    on a crash.
+    Returns ``(h95_m, alt_max_m, tilt_max_deg, gps95_m)`` (truth; the GPS's own 95 % error) over
+    ``hover_s`` after ``settle_s``, or None on a crash.
     """
     import tempfile
 
@@ -413,7 +417,7 @@ def fly_vehicle(seed: int = 1, arm_at_s: float = 5.0, heading_deg: float = -142.
             pending.append(v.on_sensor(s))
             st = heli.state
             rec.append((math.hypot(st[0] - tn, st[1] - te), -st[2] - alt,
-                        max(abs(tr.euler_rad[0]), abs(tr.euler_rad[1]))))
+                        max(abs(tr.euler_rad[0]), abs(tr.euler_rad[1])), math.hypot(*heli.gps.err[:2])))
             if heli.crashed:
                 return False
         return True
@@ -429,4 +433,5 @@ def fly_vehicle(seed: int = 1, arm_at_s: float = 5.0, heading_deg: float = -142.
     if not step(int(round(120 * (settle_s + hover_s)))):
         return None
     a = np.array(rec[i0 + int(round(120 * settle_s)):])
-    return float(np.percentile(a[:, 0], 95)), float(np.abs(a[:, 1]).max()), float(np.degrees(a[:, 2].max()))
+    return (float(np.percentile(a[:, 0], 95)), float(np.abs(a[:, 1]).max()), float(np.degrees(a[:, 2].max())),
+            float(np.percentile(a[:, 3], 95)))
