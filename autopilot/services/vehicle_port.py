@@ -1,7 +1,8 @@
 """The boundary between the ground-station services and the vehicle: what they ask of it, what it tells them.
 
-The integrator implements :class:`VehiclePort` (the flight modes, arming,
-navigation) and fills a :class:`VehicleSnapshot` for every telemetry tick.
+:class:`autopilot.services.vehicle_edge.VehicleEdge` implements
+:class:`VehiclePort` (the flight modes, arming, navigation) over the flight
+core's Vehicle and fills a :class:`VehicleSnapshot` for every telemetry tick.
 Services never reach into the vehicle otherwise.
 
 Every command method returns ``(mav_result, reason)``: a ``MAV_RESULT`` value
@@ -15,22 +16,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import Enum
 from typing import Any, Protocol, runtime_checkable
 
+from autopilot import vehicle_types
 from link.mavlink import mavlink
 
 Result = tuple[int, "str | None"]
 ACCEPTED: Result = (mavlink.MAV_RESULT_ACCEPTED, None)
 
 
-class Calibration(Enum):
-    """PREFLIGHT_CALIBRATION kinds: param1 = 1 gyro, param2 = 1 mag, param3 = 1 baro, param5 = 2 level."""
-
-    GYRO = "gyro"            # gyro bias, vehicle still
-    MAG = "mag"              # magnetometer hard-iron offsets (rotate the vehicle)
-    BARO = "baro"            # ground pressure / altitude reference
-    LEVEL = "level"          # board level (roll/pitch trim) while standing level
+# PREFLIGHT_CALIBRATION kinds (param1 = 1 gyro, param2 = 1 mag, param3 = 1 baro, param5 = 2 level): the
+# flight core's enum, defined once there
+Calibration = vehicle_types.Calibration
 
 
 @dataclass(frozen=True, slots=True)
@@ -191,6 +188,8 @@ class VehicleSnapshot:
     # sent as SYS_STATUS errors_count1 / errors_count2 (saturating at 65535)
     sched_slips: int = 0
     sched_overruns: int = 0
+    # faults caught in the flight core's 120 Hz path (exceptions, non-finite values), SYS_STATUS errors_count3
+    core_faults: int = 0
     # outputs: PWM microseconds for channels 1..8 (0 = unused)
     servo_us: tuple[int, ...] = (0,) * 8
     # control variables for NAMED_VALUE_FLOAT (names <= 10 characters), e.g. ("phi_true", 0.01)
