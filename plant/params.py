@@ -12,7 +12,7 @@ Sources
 [APH]  ArduPilot libraries/SITL/SIM_Helicopter.cpp: a servo transport-delay
        buffer (``_time_delay``, 50 ms for its conventional heli), first-order
        tip-path-plane dynamics ``b1s_dot = -p - b1s/tf + ...`` with tf = 0.068 s
-       (its 4.5 kg, 1500 rpm model: the same order as our 0.09 s), tail thrust
+       (its 4.5 kg, 1500 rpm lumped head), tail thrust
        ~ (rpm/nominal)^2, engine reaction torque on yaw, a rotor run-up model.
 [MTK]  B. Mettler, M. B. Tischler, T. Kanade, "System identification modeling of a
        small-scale unmanned rotorcraft for flight control design", J. AHS 47(1),
