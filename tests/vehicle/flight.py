@@ -80,7 +80,8 @@ def report_flight(tmp_path, seed: int = 1, arm_at_s: float = 5.0, heading_deg: f
     """The report's flight test through the real Vehicle (estimator, INS, guidance, scheduler), from the
     ground: arm at ``arm_at_s``, take off to 30 ft over home, reposition 60 ft S / 8 ft E at ``heading_deg``.
 
-    Returns ``(h95_m, alt_max_m, tilt_max_deg)`` (truth) over ``hover_s`` after ``settle_s``.
+    Returns ``(h95_m, alt_max_m, tilt_max_deg, gps95_m)`` (truth, and the GPS's own 95 % horizontal
+    error: issue 10 holds the truth to it + 1 m) over ``hover_s`` after ``settle_s``.
     """
     tn, te, alt = -60 * FT_M, 8 * FT_M, 30 * FT_M
     rec = []
@@ -88,7 +89,7 @@ def report_flight(tmp_path, seed: int = 1, arm_at_s: float = 5.0, heading_deg: f
     def record(f, cmd, tr):
         st = f.h.state
         rec.append((math.hypot(st[0] - tn, st[1] - te), -st[2] - alt,
-                    max(abs(tr.euler_rad[0]), abs(tr.euler_rad[1]))))
+                    max(abs(tr.euler_rad[0]), abs(tr.euler_rad[1])), math.hypot(*f.h.gps.err[:2])))
 
     f = Flight(tmp_path, seed=seed, sensors=sensors, wind=wind, on_step=record)
     v = f.v
@@ -106,7 +107,8 @@ def report_flight(tmp_path, seed: int = 1, arm_at_s: float = 5.0, heading_deg: f
     i0 = len(rec)
     f.run(settle_s + hover_s)
     a = np.array(rec[i0 + int(round(RATE * settle_s)):])
-    return float(np.percentile(a[:, 0], 95)), float(np.abs(a[:, 1]).max()), float(np.degrees(a[:, 2].max()))
+    return (float(np.percentile(a[:, 0], 95)), float(np.abs(a[:, 1]).max()), float(np.degrees(a[:, 2].max())),
+            float(np.percentile(a[:, 3], 95)))
 
 
 if __name__ == "__main__":
