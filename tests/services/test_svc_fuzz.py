@@ -57,7 +57,7 @@ class World:
         if flying is None:
             from autopilot.services.vehicle_edge import VehicleEdge
             from plant.model import Helicopter
-            v = VehicleEdge.in_work_dir(tempfile.mkdtemp(prefix="fuzz-"), rate_hz=120)   # the real Vehicle
+            v = VehicleEdge.in_work_dir(tempfile.mkdtemp(prefix="fuzz-"), rate_hz=120)
             heli = Helicopter(sensors="report", seed=3)
             heli.reset_on_ground()
             flying = (v, heli, deque([INITIAL_COMMAND] * DEFAULT_LATENCY_SAMPLES), 0)
