@@ -30,8 +30,8 @@ from enum import Enum, auto
 
 from autopilot.control.controller import Setpoint
 from autopilot.mission_exec import MissionExecutor, _Leg
-from autopilot.vehicle_types import (Current, Disarm, FlightMode, ModeChanged, NavKind, OffboardTarget, Severity,
-                                     Spin, Sticks, Text)
+from autopilot.vehicle_types import (Current, Disarm, Event, FlightMode, ModeChanged, NavKind, OffboardTarget,
+                                     Severity, Spin, Sticks, Text)
 from link import geo
 from link.units import wrap_pi
 
@@ -105,7 +105,7 @@ class Guidance(MissionExecutor):
     manual: Sticks | None = None        # the latest stick input
     offboard: OffboardTarget | None = None   # the latest offboard setpoint
     gps_lost: bool = False
-    events: list = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)    # this run's, for the vehicle
     mag_spin: Spin = Spin.NONE          # the magnetometer calibration spin (the vehicle's calibration reads it)
     mag_spin_t0_us: int = 0
     mag_spin_heading0: float = 0.0
