@@ -75,6 +75,8 @@ def garbage(rng: random.Random, n: int) -> list[bytes]:
 def rates(v, sim_s: float, wall_s: float) -> dict[str, float]:
     """Messages per simulated second over the next ``sim_s`` of simulated time."""
     v.wait_until(lambda v: v.sim_time_s is not None, timeout_sim_s=5, timeout_wall_s=10)
+    # no GLOBAL_POSITION_INT before the first fix (issue 9 item 7): rates from then on
+    v.wait_until(lambda v: v.latest("GLOBAL_POSITION_INT") is not None, timeout_sim_s=10, timeout_wall_s=20)
     t0, c0 = v.sim_time_s, v.message_counts
     v.wait_sim_s(sim_s, timeout_wall_s=wall_s)
     dt, c1 = v.sim_time_s - t0, v.message_counts

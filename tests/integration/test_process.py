@@ -23,6 +23,8 @@ def test_identity_and_default_streams():
         assert hb.get_srcComponent() == 1
         assert hb.get_msgbuf()[0] == 0xFD                      # MAVLink 2 from the first packet
         v.wait_until(lambda v: v.sim_time_s is not None, timeout_sim_s=5, timeout_wall_s=10)
+        # no GLOBAL_POSITION_INT before the first fix (issue 9 item 7): rates from then on
+        v.wait_until(lambda v: v.latest("GLOBAL_POSITION_INT") is not None, timeout_sim_s=10, timeout_wall_s=20)
         t0 = v.sim_time_s
         before = v.message_counts
         v.wait_sim_s(4.0, timeout_wall_s=30)
