@@ -27,13 +27,18 @@ class ParamDef:
     description: str
     report: str = ""          # the report's value as printed, with its units ("125 ft"), or ""
     ref: str = ""             # where: "App. MAG", "eq. (49)", "Sec. IV.C"
-    integer: bool = False     # enum / count: sent as an integer-valued REAL32
+    integer: bool = False     # enum / count / flag: MAV_PARAM_TYPE_INT32 on the wire (bytewise, interfaces.md 4)
 
     def __post_init__(self):
         if not (0 < len(self.name) <= 16):
             raise ValueError(f"parameter name {self.name!r} must have 1-16 characters")
         if not (self.min <= self.default <= self.max):
             raise ValueError(f"{self.name}: default {self.default} outside [{self.min}, {self.max}]")
+
+    @property
+    def type_name(self) -> str:
+        """The wire type: ``INT32`` for integer parameters, else ``REAL32``."""
+        return "INT32" if self.integer else "REAL32"
 
     def check(self, value: float) -> str | None:
         """None if ``value`` is acceptable, else the reason (for the STATUSTEXT)."""
@@ -194,6 +199,20 @@ PARAMS: tuple[ParamDef, ...] = (
              "", "GUI: calibrate onboard sensors"),
     ParamDef("MAG_OFS_Z", 0.0, -1.0, 1.0, "G", "magnetometer hard-iron offset, body z (subtracted from the raw field)",
              "", "GUI: calibrate onboard sensors"),
+    # ---- stick input from RC_CHANNELS_OVERRIDE (ArduPilot's RCMAP_* and RC_OVERRIDE_TIME; 1000-2000 us)
+    ParamDef("RCMAP_ROLL", 1, 1, 18, "", "RC_CHANNELS_OVERRIDE channel of the roll stick (high = right)", "", "",
+             integer=True),
+    ParamDef("RCMAP_PITCH", 2, 1, 18, "", "RC_CHANNELS_OVERRIDE channel of the pitch stick (low = forward, "
+             "ArduPilot's sense)", "", "", integer=True),
+    ParamDef("RCMAP_THROTTLE", 3, 1, 18, "", "RC_CHANNELS_OVERRIDE channel of the throttle / collective stick "
+             "(high = up)", "", "", integer=True),
+    ParamDef("RCMAP_YAW", 4, 1, 18, "", "RC_CHANNELS_OVERRIDE channel of the yaw stick (high = clockwise)", "", "",
+             integer=True),
+    ParamDef("RC_OVERRIDE_TIME", 3.0, 0.1, 120.0, "s", "an override lapses this long after the last "
+             "RC_CHANNELS_OVERRIDE; the sticks then centre", "", ""),
+    ParamDef("FS_RC_TIME", 2.0, 0.0, 120.0, "s", "sticks centred this long after an override lapsed: RC failsafe "
+             "(manual and assisted modes, in the air)", "", ""),
+    ParamDef("FS_RC_ACT", 1, 0, 2, "", "RC failsafe: 0 keep holding, 1 RTL, 2 land", "", "", integer=True),
 )
 
 BY_NAME: dict[str, ParamDef] = {p.name: p for p in PARAMS}
@@ -213,10 +232,10 @@ def check(name: str, value: float) -> str | None:
 
 def markdown_table() -> str:
     """The parameter documentation, generated from the table (docs/parameters.md)."""
-    rows = ["| index | name | default | range | units | report | ref | description |",
-            "|---|---|---|---|---|---|---|---|"]
+    rows = ["| index | name | type | default | range | units | report | ref | description |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for i, p in enumerate(PARAMS):
-        rows.append(f"| {i} | `{p.name}` | {p.default:g} | {p.min:g} .. {p.max:g} | {p.units} | "
+        rows.append(f"| {i} | `{p.name}` | {p.type_name} | {p.default:g} | {p.min:g} .. {p.max:g} | {p.units} | "
                     f"{p.report} | {p.ref} | {p.description} |")
     return "\n".join(rows) + "\n"
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import functools
+import struct
 import threading
 import time
 
@@ -17,6 +18,18 @@ def _text(v) -> str:
     if isinstance(v, bytes):
         v = v.decode("utf-8", "replace")
     return str(v).rstrip("\x00")
+
+
+_INT_FORMATS = {1: "<B", 2: "<b", 3: "<H", 4: "<h", 5: "<I", 6: "<i"}   # MAV_PARAM_TYPE_UINT8 .. INT32
+
+
+def param_value(msg) -> float:
+    """PARAM_VALUE as a number: REAL32 as is, integer types bytewise (the vehicle's PARAM_ENCODE_BYTEWISE)."""
+    fmt = _INT_FORMATS.get(msg.param_type)
+    if fmt is None:
+        return float(msg.param_value)
+    raw = struct.pack("<f", msg.param_value)
+    return float(struct.unpack(fmt, raw[:struct.calcsize(fmt)])[0])
 
 
 _op = threading.local()

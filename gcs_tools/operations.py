@@ -16,7 +16,7 @@ from link import units
 from link.mavlink import mavlink
 
 from . import modes as _modes
-from ._common import ANSWER_TIMEOUT_S, GCS_SYSTEM_ID, NAN, RETRIES, _operation, _text
+from ._common import ANSWER_TIMEOUT_S, GCS_SYSTEM_ID, NAN, RETRIES, _operation, _text, param_value
 from .errors import CommandRejected, MissionError, ModeError, ParamError, Timeout, command_name, enum_name
 from .mission import Home, MissionItem
 from .paramfile import NAME_MAX, f32
@@ -115,8 +115,9 @@ class Operations:
         except ValueError as e:
             raise ModeError(str(e)) from None
         with self._subscribe("HEARTBEAT") as sub:
+            # params 4-7 NaN ("unset"): the vehicle reads 0.0 there as an ArduCopter mode number in param2
             self.command_long(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                              mode.main, mode.sub)
+                              mode.main, mode.sub, NAN, NAN, NAN, NAN)
             if not confirm:
                 return
             t0 = time.monotonic()
@@ -203,14 +204,15 @@ class Operations:
                 if m.get_type() == "PARAM_ERROR":
                     raise ParamError(f"cannot read {name}", enum_name("MAV_PARAM_ERROR", m.error),
                                      self._failure_text(t0))
-                return float(m.param_value)
+                return param_value(m)
         raise ParamError(f"unknown parameter {name}: no PARAM_VALUE after {retries} requests",
                          statustext=self._recent_text())
 
     @_operation
     def param_set(self, name: str, value: float, timeout_s: float = ANSWER_TIMEOUT_S,
                   retries: int = RETRIES) -> float:
-        """PARAM_SET (REAL32) and verify the echo; return the value the vehicle holds.
+        """PARAM_SET (REAL32: the vehicle takes an integer-valued float for an INT32 parameter too)
+        and verify the echo (decoded by its type); return the value the vehicle holds.
 
         The vehicle echoes the unchanged value when it refuses a set (out of
         range, wrong type, unknown): that raises :class:`ParamError` with its
@@ -230,7 +232,7 @@ class Operations:
                 if m.get_type() == "PARAM_ERROR":
                     raise ParamError(f"PARAM_SET {name}={value:g} refused", enum_name("MAV_PARAM_ERROR", m.error),
                                      self._failure_text(t0))
-                got = float(m.param_value)
+                got = param_value(m)
                 if got == want or (math.isnan(got) and math.isnan(want)):
                     return got
                 raise ParamError(f"PARAM_SET {name}={value:g} refused: the vehicle kept {got:g}",
@@ -258,7 +260,7 @@ class Operations:
                 if m is not None:
                     count = m.param_count
                     if 0 <= m.param_index < count:
-                        got[m.param_index] = (_text(m.param_id), float(m.param_value))
+                        got[m.param_index] = (_text(m.param_id), param_value(m))
                     continue
                 # quiet: ask again for what is missing
                 if count is None:

@@ -37,7 +37,7 @@ from link.mavlink import mavlink, mavutil
 
 from . import modes as _modes
 from .errors import GcsError, NoVehicle, Timeout
-from ._common import GCS_SYSTEM_ID, _op, _text
+from ._common import GCS_SYSTEM_ID, _op, _text, param_value
 from .operations import Operations
 from .telemetry import (Attitude, LocalPosition, NamedValue, Position, StatusText, TelemetryView, Truth,
                         truth_from)
@@ -257,7 +257,7 @@ class Vehicle(Operations, TelemetryView):
             elif mtype == "SIM_STATE":
                 self._truth = truth_from(msg, t_now)
             elif mtype == "PARAM_VALUE":
-                self.params[_text(msg.param_id)] = float(msg.param_value)
+                self.params[_text(msg.param_id)] = param_value(msg)
             if comp == self.target_component:       # answers come from the autopilot, not a camera or gimbal
                 for sub in self._subs:
                     if mtype in sub.types:

@@ -11,6 +11,15 @@ Position conventions
     param7.  COMMAND_INT positions are degE7 in x/y (INT32_MAX = unset) and z
     in ``frame``: GLOBAL(_INT) = AMSL, GLOBAL_RELATIVE_ALT(_INT) = above home
     (converted to AMSL with the home altitude of the latest snapshot).
+
+NAV_TAKEOFF altitude (one rule for PX4 and ArduPilot clients, :func:`takeoff_target`)
+    PX4 reads COMMAND_LONG param7 as AMSL, ArduPilot as metres above home.
+    A param7 at or above home's AMSL altitude is AMSL; one below it would put
+    the target under home (into the ground), so it is read as relative to
+    home.  NaN = MIS_TAKEOFF_ALT above home.  The result must lie between
+    MIN_TAKEOFF_M and the MIS_TAKEOFF_ALT upper bound above home, else DENIED.
+    COMMAND_INT takes its frame as written (GLOBAL = AMSL, RELATIVE_ALT =
+    above home); an AMSL target below home is DENIED there.
 """
 from __future__ import annotations
 
@@ -30,6 +39,8 @@ ACCEPTED, DENIED, FAILED, UNSUPPORTED, TEMP_REJECTED, IN_PROGRESS = (
     C.MAV_RESULT_TEMPORARILY_REJECTED, C.MAV_RESULT_IN_PROGRESS)
 ARM_FORCE_MAGIC = 21196
 INT32_MAX = 2**31 - 1
+MIN_TAKEOFF_M = 0.5           # a takeoff target at least this far above home
+MAX_TAKEOFF_M = 120.0         # ... and at most this (the MIS_TAKEOFF_ALT upper bound)
 
 CAPABILITIES = (C.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | C.MAV_PROTOCOL_CAPABILITY_MISSION_INT
                 | C.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | C.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
@@ -78,6 +89,32 @@ def _is(v: float, target: float) -> bool:
     return not math.isnan(v) and round(v) == target
 
 
+def takeoff_target(z: float, frame: int, is_int: bool, home_amsl: float | None) -> tuple[float | None, str | None]:
+    """NAV_TAKEOFF altitude as AMSL metres (None = the MIS_TAKEOFF_ALT default), or an error text.
+
+    See the module docstring: param7 below home is relative to home (ArduPilot), at or above
+    home AMSL (PX4); COMMAND_INT's frame is taken as written.
+    """
+    if z is None or math.isnan(z):
+        return None, None
+    if not math.isfinite(z):
+        return None, f"altitude {z} is not finite"
+    if home_amsl is None:
+        return None, "no home position yet"
+    if is_int and frame in RELATIVE_FRAMES:
+        rel = z
+    elif is_int and frame not in GLOBAL_FRAMES:
+        return None, f"frame {frame} not supported"
+    elif is_int or z >= home_amsl:
+        rel = z - home_amsl
+    else:
+        rel = z                     # COMMAND_LONG below home: ArduPilot's "above home"
+    if not MIN_TAKEOFF_M <= rel <= MAX_TAKEOFF_M:
+        return None, (f"{rel:.1f} m above home is outside {MIN_TAKEOFF_M:g}..{MAX_TAKEOFF_M:g} m "
+                      f"(param7: AMSL, or above home when below home's {home_amsl:.1f} m AMSL)")
+    return home_amsl + rel, None
+
+
 def autopilot_version_msg(system_id: int):
     uid = 0x4D52_0000_0000_0000 | system_id
     return mavlink.MAVLink_autopilot_version_message(
@@ -112,6 +149,7 @@ class CommandService:
         self.build = build
         self.counts: dict[int, int] = {}
         self.in_progress: dict[int, Peer] = {}     # command -> who waits for its final COMMAND_ACK
+        self.guided = False       # the last mode set was ArduCopter's GUIDED (position targets fly OFFBOARD)
         self._handlers: dict[int, Callable] = {
             C.MAV_CMD_COMPONENT_ARM_DISARM: self._arm,
             C.MAV_CMD_DO_SET_MODE: self._do_set_mode,
@@ -191,10 +229,18 @@ class CommandService:
         return None, f"frame {c.frame} not supported"
 
     def _mode(self, custom_mode: int) -> Result:
-        m = modes.decode(custom_mode) if custom_mode >= 0 else None
+        m = modes.decode_any(custom_mode) if custom_mode >= 0 else None
         if m is None:
+            if 0 <= custom_mode < modes.PX4_LAYOUT_MIN:
+                return DENIED, f"{modes.arducopter_name(custom_mode)}: no such mode here"
             return DENIED, f"mode {custom_mode:#x} unknown (PX4 layout: main<<16 | sub<<24)"
-        return self.port.set_mode(int(m))
+        return self._set_mode(m, custom_mode == modes.GUIDED)
+
+    def _set_mode(self, m: "modes.Mode", guided: bool) -> Result:
+        result = self.port.set_mode(int(m))
+        if result[0] == ACCEPTED:
+            self.guided = guided
+        return result
 
     # -- handlers: (cmd, peer, t_us) -> (result, extra messages) ----------------------------------
     def _arm(self, c: Command, peer, t_us):
@@ -206,27 +252,23 @@ class CommandService:
         return (DENIED, "arm/disarm: param1 must be 0 or 1"), []
 
     def _do_set_mode(self, c: Command, peer, t_us):
-        m = modes.from_do_set_mode(c.p1, c.p2, c.p3)
+        m, ardu = modes.from_do_set_mode(c.p1, c.p2, c.p3, (c.p4, c.r5, c.r6, c.z))
         if m is None:
+            if ardu:
+                return (DENIED, f"{modes.arducopter_name(int(c.p2))}: no such mode here"), []
             return (DENIED, f"DO_SET_MODE {c.p1:g}/{c.p2:g}/{c.p3:g}: not a PX4 custom mode"), []
-        return self.port.set_mode(int(m)), []
+        return self._set_mode(m, ardu and int(c.p2) == modes.GUIDED), []
 
     def _do_set_standard_mode(self, c: Command, peer, t_us):
         m = None if math.isnan(c.p1) else modes.BY_STANDARD.get(int(c.p1))
         if m is None:
             return (DENIED, f"standard mode {c.p1:g} not available"), []
-        return self.port.set_mode(int(m)), []
+        return self._set_mode(m, False), []
 
     def _takeoff(self, c: Command, peer, t_us):
-        alt, err = self._alt_amsl(c)
+        alt, err = takeoff_target(c.z, c.frame, c.is_int, self.snapshot().home_alt_amsl_m)
         if err:
             return (DENIED, f"takeoff: {err}"), []
-        home = self.snapshot().home_alt_amsl_m
-        if alt is not None and home is not None and alt < home:
-            # a target below home is never a takeoff: MAVSDK (generic autopilot) sends its *relative*
-            # takeoff altitude in param7, which the vehicle used to accept and call complete on the ground
-            return (DENIED, f"takeoff: {alt:.1f} m AMSL is below home ({home:.1f} m AMSL); param7 is AMSL, "
-                            f"NaN = MIS_TAKEOFF_ALT above home"), []
         return self.port.takeoff(alt), []
 
     def _mission_start(self, c: Command, peer, t_us):

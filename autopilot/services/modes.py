@@ -4,10 +4,13 @@
 because MAVSDK decodes every non-ArduPilot vehicle that way (interfaces.md 4).
 HEARTBEAT carries it with ``MAV_MODE_FLAG_CUSTOM_MODE_ENABLED`` in base_mode.
 
-MAVProxy and Mission Planner do not know this layout for a generic
-helicopter: they show ArduCopter names and ``mode AUTO`` sends DO_SET_MODE
-with main 3, which here is POSCTL.  Use ``long MISSION_START`` from MAVProxy
-(docs/mavlink.md).
+ArduCopter numbers are understood too (:func:`from_arducopter`): a
+custom_mode below 65536 can never be PX4's layout (main mode << 16), so
+SET_MODE with custom_mode 3 is ArduCopter's AUTO.  In DO_SET_MODE both put a
+small number in param2; :func:`from_do_set_mode` tells them apart by the
+unused params 4-7: pymavlink's ``set_mode_apm`` (MAVProxy, DroneKit) and
+Mission Planner send 0 there, MAVSDK and QGroundControl send NaN ("unset",
+as MAVLink says) or a sub mode in param3 (docs/mavlink.md, "Flight modes").
 """
 from __future__ import annotations
 
@@ -65,6 +68,18 @@ MODE_TABLE: tuple[ModeInfo, ...] = (
     ModeInfo(Mode.OFFBOARD, "Offboard", mavlink.MAV_STANDARD_MODE_NON_STANDARD,
              mavlink.MAV_MODE_PROPERTY_ADVANCED),
 )
+# ArduCopter mode numbers (ArduCopter/mode.h) -> the nearest minirotor mode.  GUIDED is where a
+# GCS takeoff, DO_REPOSITION or position target flies: AUTO.LOITER (a position target then
+# switches to OFFBOARD, :class:`autopilot.services.misc.MiscService`).  LOITER and POSHOLD hold a
+# point that the sticks move: POSCTL.
+ARDUCOPTER: dict[int, tuple[str, Mode]] = {0: ("STABILIZE", Mode.STABILIZED), 2: ("ALT_HOLD", Mode.ALTCTL),
+                   3: ("AUTO", Mode.AUTO_MISSION), 4: ("GUIDED", Mode.AUTO_LOITER),
+                   5: ("LOITER", Mode.POSCTL), 6: ("RTL", Mode.AUTO_RTL), 9: ("LAND", Mode.AUTO_LAND),
+                   16: ("POSHOLD", Mode.POSCTL)}
+GUIDED = 4
+ARDUCOPTER_NAMES = {1: "ACRO", 7: "CIRCLE", 11: "DRIFT", 13: "SPORT", 14: "FLIP", 15: "AUTOTUNE", 17: "BRAKE",
+                    18: "THROW", 19: "AVOID_ADSB", 20: "GUIDED_NOGPS", 21: "SMART_RTL", 22: "FLOWHOLD",
+                    23: "FOLLOW", 24: "ZIGZAG", 25: "SYSTEMID", 26: "AUTOROTATE", 27: "AUTO_RTL", 28: "TURTLE"}
 INFO: dict[Mode, ModeInfo] = {m.mode: m for m in MODE_TABLE}
 BY_STANDARD: dict[int, Mode] = {m.standard_mode: m.mode for m in MODE_TABLE
                                 if m.standard_mode != mavlink.MAV_STANDARD_MODE_NON_STANDARD}
@@ -89,14 +104,61 @@ def decode(custom_mode: int) -> Mode | None:
         return None
 
 
-def from_do_set_mode(param1: float, param2: float, param3: float) -> Mode | None:
-    """MAV_CMD_DO_SET_MODE: param1 base_mode (CUSTOM_MODE_ENABLED), param2 main, param3 sub."""
+PX4_LAYOUT_MIN = 1 << 16            # the smallest custom_mode PX4's layout can produce
+
+
+def from_arducopter(number: int) -> Mode | None:
+    """The :class:`Mode` nearest to ArduCopter's mode ``number``, or None (not mapped)."""
+    entry = ARDUCOPTER.get(int(number))
+    return None if entry is None else entry[1]
+
+
+def arducopter_name(number: int) -> str:
+    entry = ARDUCOPTER.get(int(number))
+    if entry is not None:
+        return entry[0]
+    name = ARDUCOPTER_NAMES.get(int(number))
+    return f"ArduCopter mode {int(number)}" + (f" ({name})" if name else "")
+
+
+def decode_any(custom_mode: int) -> Mode | None:
+    """SET_MODE custom_mode: PX4 layout at or above 65536, an ArduCopter number below it."""
+    custom_mode = int(custom_mode)
+    if custom_mode < PX4_LAYOUT_MIN:
+        return from_arducopter(custom_mode)
+    return decode(custom_mode)
+
+
+def do_set_mode_is_arducopter(param2: float, param3: float, rest: tuple[float, ...]) -> bool:
+    """Whether a DO_SET_MODE carries an ArduCopter number in param2 (see the module docstring).
+
+    PX4 senders put a sub mode in param3 or NaN in the unused params 4-7;
+    pymavlink's ``set_mode_apm`` and Mission Planner send param3 = 0 and 0.0 in all of 4-7.
+    A param2 of 65536 or more is a whole PX4 custom_mode.
+    """
+    if math.isnan(param2) or param2 >= PX4_LAYOUT_MIN:
+        return False
+    if math.isnan(param3) or param3 != 0:
+        return False
+    return bool(rest) and all(not math.isnan(p) and p == 0.0 for p in rest)
+
+
+def from_do_set_mode(param1: float, param2: float, param3: float,
+                     rest: tuple[float, ...] = ()) -> tuple[Mode | None, bool]:
+    """MAV_CMD_DO_SET_MODE: param1 base_mode (CUSTOM_MODE_ENABLED), param2 main, param3 sub.
+
+    ``rest`` = params 4-7.  Returns ``(mode or None, read as ArduCopter)``.
+    """
     if any(math.isnan(p) for p in (param1, param2)):
-        return None
+        return None, False
     if not int(param1) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-        return None
+        return None, False
+    if do_set_mode_is_arducopter(param2, param3, rest):
+        return from_arducopter(int(param2)), True
+    if param2 >= PX4_LAYOUT_MIN:
+        return decode(int(param2)), False
     sub = 0 if math.isnan(param3) else int(param3)
-    return decode(encode(int(param2), sub))
+    return decode(encode(int(param2), sub)), False
 
 
 def available_modes_msgs(index: int = 0) -> list:

@@ -11,8 +11,14 @@ Store
     MAVProxy / Mission Planner ``.parm`` file.
 
 Protocol (https://mavlink.io/en/services/parameter.html)
-    Every value goes on the wire as ``MAV_PARAM_TYPE_REAL32`` (integer-valued
-    for ``integer`` parameters, interfaces.md 4).  PARAM_REQUEST_LIST answers
+    Integer parameters (``ParamDef.integer``) go on the wire as
+    ``MAV_PARAM_TYPE_INT32``, their bytes in the float field (bytewise, PX4's
+    way, declared with MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE); all
+    others as ``REAL32``.  A PARAM_SET for an integer parameter is read in
+    either encoding where they cannot be confused (:func:`decode_set_value`):
+    an integer-valued normal float is a C-cast (MAVProxy sends REAL32 5.0),
+    a subnormal (or zero, or NaN for a negative) is bytewise (QGroundControl,
+    MAVSDK send INT32 5 as 7e-45).  PARAM_REQUEST_LIST answers
     with every PARAM_VALUE at once, to the requester.  PARAM_REQUEST_READ by
     name (index -1) or by index.  PARAM_SET is validated with
     :meth:`ParamDef.check`; an accepted set is echoed to every link (so other
@@ -42,6 +48,8 @@ log = logging.getLogger(__name__)
 PARAM_FILE = "params.json"
 NAME_MAX = 16
 
+FLT_MIN = 1.1754943508222875e-38      # the smallest normal float32
+INT32_TYPE = mavlink.MAV_PARAM_TYPE_INT32
 _INT_TYPES = {
     mavlink.MAV_PARAM_TYPE_UINT8: "<B", mavlink.MAV_PARAM_TYPE_INT8: "<b",
     mavlink.MAV_PARAM_TYPE_UINT16: "<H", mavlink.MAV_PARAM_TYPE_INT16: "<h",
@@ -171,11 +179,19 @@ class ParamStore:
             self._notify(n, self._values[n])
 
     # -- files -------------------------------------------------------------------
+    def typed_value(self, name: str) -> int | float:
+        """The value as its type: ``int`` for integer parameters, ``float`` otherwise."""
+        v = self._values[name]
+        return int(v) if self.by_name[name].integer else float(v)
+
     def save(self) -> None:
+        """Version 2: integer parameters as JSON integers, and every parameter's wire type."""
         if self.path is None:
             return
-        persist.atomic_write_json(self.path, {"format": "minirotor-params", "version": 1,
-                                              "params": self._values})
+        persist.atomic_write_json(self.path, {
+            "format": "minirotor-params", "version": 2,
+            "params": {n: self.typed_value(n) for n in self._values},
+            "types": {d.name: d.type_name for d in self.defs}})
 
     def load(self) -> list[str]:
         """Overlay the saved file (if any).  Returns warnings (unknown names, invalid values, corrupt file)."""
@@ -219,7 +235,8 @@ class ParamStore:
 
     def to_parm(self) -> str:
         """The current values as a MAVProxy ``.parm`` file."""
-        return "".join(f"{d.name:<16} {self._values[d.name]:.9g}\n" for d in self.defs)
+        return "".join(f"{d.name:<16} {self.typed_value(d.name):.9g}\n" if not d.integer
+                       else f"{d.name:<16} {self.typed_value(d.name)}\n" for d in self.defs)
 
 
 def parse_parm(text: str) -> tuple[list[tuple[str, float]], list[str]]:
@@ -241,13 +258,44 @@ def parse_parm(text: str) -> tuple[list[tuple[str, float]], list[str]]:
 
 
 def decode_wire_value(value: float, param_type: int) -> float:
-    """The number a PARAM_SET means: REAL32 as is; integer types bytewise (PARAM_ENCODE_BYTEWISE)."""
+    """Bytewise: REAL32 as is; an integer type's bytes from the float field (PARAM_ENCODE_BYTEWISE)."""
     fmt = _INT_TYPES.get(param_type)
     if fmt is None:
         return float(value)
+    return float(_bytewise(value, fmt))
+
+
+def _bytewise(value: float, fmt: str = "<i") -> int:
     raw = struct.pack("<f", value)
-    size = struct.calcsize(fmt)
-    return float(struct.unpack(fmt, raw[:size])[0])
+    return struct.unpack(fmt, raw[:struct.calcsize(fmt)])[0]
+
+
+def is_c_cast(value: float) -> bool:
+    """An integer-valued normal float: what an ArduPilot-style client (MAVProxy) sends for an integer."""
+    return math.isfinite(value) and abs(value) >= FLT_MIN and value == int(value)
+
+
+def decode_set_value(value: float, param_type: int, integer: bool) -> float:
+    """The number a PARAM_SET means (see the module docstring).
+
+    For an integer parameter, or any integer ``param_type``: an integer-valued
+    normal float is a C-cast and taken as is; anything else (subnormal, zero,
+    NaN, a fraction) is bytewise with the sent integer type (INT32 when the
+    type says REAL32).  A REAL32 parameter sent as REAL32 is taken as is.
+    """
+    fmt = _INT_TYPES.get(param_type)
+    if fmt is None and not integer:
+        return float(value)
+    if is_c_cast(value):
+        return float(value)
+    return float(_bytewise(value, fmt or "<i"))
+
+
+def encode_wire_value(value: float, integer: bool) -> tuple[float, int]:
+    """``(param_value, param_type)`` for PARAM_VALUE: INT32 bytewise, or REAL32."""
+    if integer:
+        return struct.unpack("<f", struct.pack("<i", int(value)))[0], INT32_TYPE
+    return f32(value), mavlink.MAV_PARAM_TYPE_REAL32
 
 
 class ParamService:
@@ -261,8 +309,8 @@ class ParamService:
 
     def value_msg(self, name: str) -> "mavlink.MAVLink_param_value_message":
         i = self.store.index_of[name]
-        return mavlink.MAVLink_param_value_message(
-            name.encode(), f32(self.store[name]), mavlink.MAV_PARAM_TYPE_REAL32, len(self.store.defs), i)
+        value, ptype = encode_wire_value(self.store[name], self.store.defs[i].integer)
+        return mavlink.MAVLink_param_value_message(name.encode(), value, ptype, len(self.store.defs), i)
 
     def handle(self, msg, peer: Peer, t_us: int) -> list:
         t = msg.get_type()
@@ -279,7 +327,8 @@ class ParamService:
             return [(peer, statustext(f"param {name}: no such parameter", WARNING))]
         if t == "PARAM_SET":
             name = _name(msg.param_id)
-            value = decode_wire_value(msg.param_value, msg.param_type)
+            d = self.store.by_name.get(name)
+            value = decode_set_value(msg.param_value, msg.param_type, d is not None and d.integer)
             result, reason = self.store.set(name, value)
             if result is SetResult.OK:
                 return [(ALL, self.value_msg(name))]

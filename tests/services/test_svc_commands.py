@@ -39,9 +39,15 @@ def test_arm_disarm_force_and_reason(gcs, vehicle):
 def test_modes_by_do_set_mode_standard_mode_and_set_mode(gcs, vehicle):
     base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     assert run(gcs, vehicle, M.MAV_CMD_DO_SET_MODE, base, 4, 4) == [("set_mode", int(Mode.AUTO_MISSION))]
-    assert run(gcs, vehicle, M.MAV_CMD_DO_SET_MODE, base, 3, 0) == [("set_mode", int(Mode.POSCTL))]  # MAVProxy "AUTO"
+    # PX4 senders (MAVSDK, QGC) leave params 4-7 NaN; pymavlink's set_mode_apm (MAVProxy) sends 0.0
+    assert run(gcs, vehicle, M.MAV_CMD_DO_SET_MODE, base, 3, 0, NAN, NAN, NAN, NAN) == [("set_mode", int(Mode.POSCTL))]
+    assert run(gcs, vehicle, M.MAV_CMD_DO_SET_MODE, base, 3, 0) == [("set_mode", int(Mode.AUTO_MISSION))]  # MAVProxy AUTO
     assert run(gcs, vehicle, M.MAV_CMD_DO_SET_MODE, base, 6, NAN) == [("set_mode", int(Mode.OFFBOARD))]
-    run(gcs, vehicle, M.MAV_CMD_DO_SET_MODE, base, 9, 0, expect=D)
+    assert run(gcs, vehicle, M.MAV_CMD_DO_SET_MODE, base, 6, 0) == [("set_mode", int(Mode.AUTO_RTL))]   # MAVProxy RTL
+    assert run(gcs, vehicle, M.MAV_CMD_DO_SET_MODE, base, 9, 0) == [("set_mode", int(Mode.AUTO_LAND))]  # ArduCopter LAND
+    run(gcs, vehicle, M.MAV_CMD_DO_SET_MODE, base, 9, 0, NAN, NAN, NAN, NAN, expect=D)   # PX4 main 9: none
+    run(gcs, vehicle, M.MAV_CMD_DO_SET_MODE, base, 1, 0, expect=D)                  # ArduCopter ACRO: not mapped
+    assert "ACRO" in gcs.take("STATUSTEXT")[-1].text
     run(gcs, vehicle, M.MAV_CMD_DO_SET_MODE, 0, 4, 4, expect=D)                     # no custom-mode flag
     assert run(gcs, vehicle, M.MAV_CMD_DO_SET_STANDARD_MODE, M.MAV_STANDARD_MODE_SAFE_RECOVERY) == \
         [("set_mode", int(Mode.AUTO_RTL))]
@@ -51,7 +57,7 @@ def test_modes_by_do_set_mode_standard_mode_and_set_mode(gcs, vehicle):
 
 
 def test_takeoff_land_rtl_and_nan(net, gs, gcs, vehicle):
-    assert run(gcs, vehicle, M.MAV_CMD_NAV_TAKEOFF, *[NAN] * 6, 215.0) == [("takeoff", 215.0)]
+    run(gcs, vehicle, M.MAV_CMD_NAV_TAKEOFF, *[NAN] * 6, 215.0, expect=D)    # no home: AMSL or relative?
     assert run(gcs, vehicle, M.MAV_CMD_NAV_TAKEOFF, *[NAN] * 7) == [("takeoff", None)]
     assert run(gcs, vehicle, M.MAV_CMD_NAV_LAND, *[NAN] * 7) == [("land",)]
     assert run(gcs, vehicle, M.MAV_CMD_NAV_RETURN_TO_LAUNCH) == [("rtl",)]
@@ -61,10 +67,16 @@ def test_takeoff_land_rtl_and_nan(net, gs, gcs, vehicle):
     vehicle.calls.clear()
     gcs.command_int(M.MAV_CMD_NAV_TAKEOFF, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, NAN, NAN, NAN, NAN, 0, 0, 9.0)
     assert gcs.ack(M.MAV_CMD_NAV_TAKEOFF).result == A and vehicle.calls == [("takeoff", 199.0)]
-    # a COMMAND_LONG target below home (MAVSDK sends its relative takeoff altitude in param7) is refused
-    vehicle.calls.clear()
-    run(gcs, vehicle, M.MAV_CMD_NAV_TAKEOFF, *[NAN] * 6, 3.0, expect=D)
+    assert run(gcs, vehicle, M.MAV_CMD_NAV_TAKEOFF, *[NAN] * 6, 215.0) == [("takeoff", 215.0)]
+    # COMMAND_LONG param7 below home (ArduPilot, MAVSDK's generic path: above home) is relative to home
+    assert run(gcs, vehicle, M.MAV_CMD_NAV_TAKEOFF, *[NAN] * 6, 3.0) == [("takeoff", 193.0)]
+    assert run(gcs, vehicle, M.MAV_CMD_NAV_TAKEOFF, *[NAN] * 6, 200.0) == [("takeoff", 200.0)]    # AMSL (PX4)
+    run(gcs, vehicle, M.MAV_CMD_NAV_TAKEOFF, *[NAN] * 6, -4.0, expect=D)      # into the ground either way
+    run(gcs, vehicle, M.MAV_CMD_NAV_TAKEOFF, *[NAN] * 6, 190.2, expect=D)     # 0.2 m above home: not a takeoff
     assert vehicle.calls == []
+    # COMMAND_INT takes its frame as written: GLOBAL below home is refused, not reinterpreted
+    gcs.command_int(M.MAV_CMD_NAV_TAKEOFF, M.MAV_FRAME_GLOBAL_INT, NAN, NAN, NAN, NAN, 0, 0, 10.0)
+    assert gcs.ack(M.MAV_CMD_NAV_TAKEOFF).result == D and vehicle.calls == []
 
 
 def test_mission_start_bounds(net, gs, gcs, vehicle):
@@ -187,13 +199,33 @@ def test_replies_go_to_the_requesting_link_and_address(net, gs, vehicle):
 def test_mode_encode_decode_round_trip(m):
     main, sub = modes.split(int(m))
     assert modes.encode(main, sub) == int(m) and modes.decode(int(m)) is m
-    assert modes.from_do_set_mode(M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub) is m
+    assert modes.from_do_set_mode(M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub) == (m, False)
+    assert modes.from_do_set_mode(M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub, (NAN,) * 4)[0] is m
+    assert modes.decode_any(int(m)) is m
 
 
 @given(st.integers(0, 2**32 - 1))
 def test_decode_never_raises(cm):
     m = modes.decode(cm)
     assert m is None or isinstance(m, Mode)
+
+
+def test_arducopter_numbers():
+    """SET_MODE custom_mode below 65536 is an ArduCopter number (issue 14's table)."""
+    want = {0: Mode.STABILIZED, 2: Mode.ALTCTL, 3: Mode.AUTO_MISSION, 4: Mode.AUTO_LOITER, 5: Mode.POSCTL,
+            6: Mode.AUTO_RTL, 9: Mode.AUTO_LAND, 16: Mode.POSCTL}
+    assert {n: modes.decode_any(n) for n in want} == want
+    assert modes.decode_any(1) is None and "ACRO" in modes.arducopter_name(1)
+    assert all(modes.decode_any(n) is None for n in range(65536) if n not in want)
+
+
+def test_set_mode_arducopter_and_unmapped_refused(gcs, vehicle):
+    base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    gcs.send(M.MAVLink_set_mode_message(1, base, 2))
+    assert gcs.ack(M.MAVLINK_MSG_ID_SET_MODE).result == A and vehicle.mode == int(Mode.ALTCTL)
+    gcs.send(M.MAVLink_set_mode_message(1, base, 7))
+    assert gcs.ack(M.MAVLINK_MSG_ID_SET_MODE).result == D and vehicle.mode == int(Mode.ALTCTL)
+    assert "CIRCLE" in gcs.take("STATUSTEXT")[-1].text
 
 
 def test_mode_table_values():

@@ -19,6 +19,11 @@ from autopilot.services.params import ParamStore, SetResult, decode_wire_value, 
 from conftest import Net, make_defs
 
 
+def wire(m) -> float:
+    """A PARAM_VALUE's number, decoded by its type (bytewise for INT32)."""
+    return decode_wire_value(m.param_value, m.param_type)
+
+
 def _set(c, name, value, ptype=M.MAV_PARAM_TYPE_REAL32):
     c.send(M.MAVLink_param_set_message(1, 1, name.encode(), value, ptype))
 
@@ -29,7 +34,9 @@ def test_full_list_in_one_round_trip(net, gcs, defs):
     assert gcs.sent == 1
     assert len(vals) == len(defs) == 200
     assert [v.param_index for v in vals] == list(range(len(defs)))
-    assert all(v.param_count == len(defs) and v.param_type == M.MAV_PARAM_TYPE_REAL32 for v in vals)
+    assert all(v.param_count == len(defs) for v in vals)
+    assert [v.param_type for v in vals] == [M.MAV_PARAM_TYPE_INT32 if d.integer else M.MAV_PARAM_TYPE_REAL32
+                                            for d in defs]
     assert [v.param_id for v in vals] == [d.name for d in defs]
     assert vals[0].param_value == 0.0 and vals[1].param_value == f32(0.05)
 
@@ -68,7 +75,7 @@ def test_invalid_set_echoes_unchanged_value_and_statustext(net, gs, gcs, name, v
     before = gs.params[name]
     _set(gcs, name, value)
     echo = gcs.take("PARAM_VALUE")
-    assert len(echo) == 1 and echo[0].param_value == f32(before) and echo[0].param_id == name
+    assert len(echo) == 1 and wire(echo[0]) == f32(before) and echo[0].param_id == name
     st = gcs.take("STATUSTEXT")
     assert st and st[0].severity == M.MAV_SEVERITY_WARNING and name in st[0].text
     assert gs.params[name] == before
@@ -89,7 +96,8 @@ def test_float32_bound_and_bytewise_integer(net, gs, gcs):
     assert decode_wire_value(as_float, M.MAV_PARAM_TYPE_INT32) == 2.0
     _set(gcs, "EST_TYPE", as_float, M.MAV_PARAM_TYPE_INT32)
     assert gs.params["EST_TYPE"] == 2.0
-    assert gcs.take("PARAM_VALUE")[0].param_value == 2.0       # echoed as REAL32, integer-valued
+    echo = gcs.take("PARAM_VALUE")[0]                         # echoed in the same type and bits (QGC's rule)
+    assert echo.param_type == M.MAV_PARAM_TYPE_INT32 and echo.param_value == as_float
 
 
 def test_store_api_results(defs):
@@ -204,4 +212,5 @@ def test_the_real_parameter_table_lists(tmp_path, vehicle):
     vals = c.take("PARAM_VALUE")
     assert [v.param_id for v in vals] == [p.name for p in PARAMS]
     for p, v in zip(PARAMS, vals):
-        assert v.param_value == f32(p.default) and (not p.integer or v.param_value == int(v.param_value))
+        assert wire(v) == f32(p.default)
+        assert v.param_type == (M.MAV_PARAM_TYPE_INT32 if p.integer else M.MAV_PARAM_TYPE_REAL32)
