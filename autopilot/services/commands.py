@@ -238,7 +238,7 @@ class CommandService:
 
     def _set_mode(self, m: "modes.Mode", guided: bool) -> Result:
         result = self.port.set_mode(int(m))
-        if result[0] == ACCEPTED:
+        if (result[0] if isinstance(result, tuple) else result) == ACCEPTED:
             self.guided = guided
         return result
 

@@ -6,7 +6,11 @@
   otherwise) so MAVProxy falls back to the parameter protocol at once.
 * MANUAL_CONTROL, RC_CHANNELS_OVERRIDE and SET_POSITION_TARGET_LOCAL_NED /
   _GLOBAL_INT are decoded into frozen dataclasses (:mod:`vehicle_port`) and
-  handed to the vehicle port; they have no reply.
+  handed to the vehicle port; they have no reply.  An override is also stick
+  input: :mod:`autopilot.services.sticks` maps it to the ManualControl the
+  vehicle flies by, and times it out (sticks centre, then the RC failsafe).
+  A position target while in ArduCopter's GUIDED (AUTO.LOITER here, in the
+  air) switches to OFFBOARD, which flies it.
 * :class:`GcsTracker` keeps when each link last saw a ground-station
   HEARTBEAT, for the vehicle's GCS-loss failsafe (in the time passed in).
 """
@@ -17,8 +21,10 @@ from collections.abc import Hashable
 
 from link.mavlink import mavlink
 
-from .base import Peer
-from .vehicle_port import ManualControl, PositionTarget, RcOverride, VehiclePort
+from . import modes
+from .base import ALL, WARNING, Peer, statustexts
+from .sticks import RcSticks
+from .vehicle_port import ManualControl, PositionTarget, RcOverride, VehiclePort, VehicleSnapshot
 
 FTP_OPCODE_NAK = 129
 FTP_ERR_FAIL, FTP_ERR_UNKNOWN_COMMAND, FTP_ERR_FILE_NOT_FOUND = 1, 7, 10
@@ -116,9 +122,29 @@ class MiscService:
     MESSAGES = ("TIMESYNC", "PING", "FILE_TRANSFER_PROTOCOL", "MANUAL_CONTROL", "RC_CHANNELS_OVERRIDE",
                 "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT", "HEARTBEAT")
 
-    def __init__(self, port: VehiclePort):
+    def __init__(self, port: VehiclePort, params=None, snapshot=None, guided=None):
         self.port = port
         self.gcs = GcsTracker()
+        self.rc = RcSticks(params if params is not None else {})
+        self.snapshot = snapshot or VehicleSnapshot
+        self.guided = guided or (lambda: False)
+
+    def tick(self, t_us: int) -> list:
+        """The override's timeout and the RC failsafe (see :mod:`autopilot.services.sticks`)."""
+        s = self.snapshot()
+        m = modes.decode(s.custom_mode)
+        act = self.rc.tick(t_us, m.name if m is not None else None, s.armed,
+                           s.landed_state == mavlink.MAV_LANDED_STATE_IN_AIR)
+        out = []
+        if act.sticks is not None:
+            self.port.manual_control(act.sticks)
+        if act.failsafe is not None:
+            result = self.port.land() if act.failsafe == "land" else self.port.rtl()
+            if isinstance(result, tuple) and result[0] != mavlink.MAV_RESULT_ACCEPTED and result[1]:
+                out += [(ALL, m) for m in statustexts(result[1], WARNING)]
+        if act.text is not None:
+            out = [(ALL, m) for m in statustexts(act.text, WARNING)] + out
+        return out
 
     def handle(self, msg, peer: Peer, t_us: int) -> list:
         t = msg.get_type()
@@ -135,7 +161,13 @@ class MiscService:
         elif t == "MANUAL_CONTROL":
             self.port.manual_control(manual_control(msg, t_us, peer.system_id))
         elif t == "RC_CHANNELS_OVERRIDE":
-            self.port.rc_override(rc_override(msg, t_us, peer.system_id))
+            rc = rc_override(msg, t_us, peer.system_id)
+            self.port.rc_override(rc)
+            self.port.manual_control(self.rc.on_override(rc))
         elif t in ("SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT"):
             self.port.position_target(position_target(msg, t_us, peer.system_id))
+            s = self.snapshot()
+            if self.guided() and s.custom_mode == int(modes.Mode.AUTO_LOITER) \
+                    and s.landed_state == mavlink.MAV_LANDED_STATE_IN_AIR:
+                self.port.set_mode(int(modes.Mode.OFFBOARD))       # GUIDED flies position targets
         return []

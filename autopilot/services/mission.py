@@ -393,7 +393,8 @@ class MissionService:
             if up.retries >= self.max_retries:
                 self._upload = None
                 out += [self._ack(up.peer, R.MAV_MISSION_OPERATION_CANCELLED),
-                        (up.peer, statustext("mission upload timed out; mission unchanged", WARNING))]
+                        # every ground station: the others may be showing the mission that was not replaced
+                        (ALL, statustext("mission upload timed out; mission unchanged", WARNING))]
             else:
                 up.retries += 1
                 if not up.confirmed:

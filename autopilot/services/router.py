@@ -90,7 +90,8 @@ class GroundServices:
         self.commands = CommandService(port, system_id, params=params, mission=self.mission,
                                        streams=self.streams, snapshot=lambda: self.snapshot,
                                        build=self._build_requested)
-        self.misc = MiscService(port)
+        self.misc = MiscService(port, params=params, snapshot=lambda: self.snapshot,
+                                guided=lambda: self.commands.guided)
         if named_values is None or callable(named_values):
             self._nvf_filter = named_values
         else:
@@ -208,6 +209,7 @@ class GroundServices:
             self.snapshot = snapshot
         s = self.snapshot
         res = self.mission.tick(t_us if transfer_us is None else transfer_us)
+        res += self.misc.tick(t_us)
         for name in self._pending_params:
             res += self.param_service.changed_msgs(name)
         self._pending_params = []

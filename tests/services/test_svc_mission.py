@@ -165,6 +165,7 @@ def test_no_space_fence_rally_and_denied(net, gs, gcs):
 
 
 def test_vehicle_retries_then_times_out_cleanly(net, gs, gcs):
+    other = net.client("api", system_id=245)
     assert upload(net, gcs, plan(2)).type == M.MAV_MISSION_ACCEPTED
     old = gs.mission.items
     gcs.send(M.MAVLink_mission_count_message(1, 1, 5, 0))
@@ -178,6 +179,9 @@ def test_vehicle_retries_then_times_out_cleanly(net, gs, gcs):
     ack = gcs.take("MISSION_ACK")
     assert len(ack) == 1 and ack[0].type == M.MAV_MISSION_OPERATION_CANCELLED
     assert gs.mission.items == old and not gs.mission.busy
+    # the timeout's STATUSTEXT reaches every ground station, not only the one that vanished
+    assert any("timed out" in m.text for m in gcs.take("STATUSTEXT"))
+    assert any("timed out" in m.text for m in other.take("STATUSTEXT"))
     # the next upload works at once
     assert upload(net, gcs, plan(3)).type == M.MAV_MISSION_ACCEPTED and len(gs.mission.items) == 3
 

@@ -87,7 +87,9 @@ def test_operator_inputs_decoded(net, gs, gcs, vehicle):
         0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0b100111111000, 1.0, 2.0, -3.0, 0, 0, 0, 0, 0, 0, 0.5, 0))
     gcs.send(M.MAVLink_set_position_target_global_int_message(
         0, 1, 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b010111000111, 0, 0, 0, 1.0, 0.0, -0.5, 0, 0, 0, 0, 0.1))
-    mc, rc, lt, gt = vehicle.inputs
+    mc, rc, rc_sticks, lt, gt = vehicle.inputs
+    assert rc_sticks.roll == 0.0 and rc_sticks.pitch == 0.0 and rc_sticks.throttle == 0.5   # ch2, ch3 released
+    assert rc_sticks.yaw == -0.6
     assert isinstance(mc, ManualControl) and (mc.pitch, mc.roll, mc.throttle) == (0.5, -0.25, 1.0)
     assert math.isnan(mc.yaw) and mc.buttons == 3 and mc.source_system == 255
     assert isinstance(rc, RcOverride) and rc.channels_us[:4] == (1500, None, None, 1200) and rc.channels_us[8] == 1000
