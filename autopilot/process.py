@@ -24,7 +24,7 @@ from autopilot.services.base import Outgoing
 from autopilot.services.tlog import TlogWriter
 from link import hil
 from link.mavlink import new_codec, parse_datagram
-from link.sitl import add_common_options, add_link_options, ports
+from link.sitl import REBOOT_EXIT_CODE, add_common_options, add_link_options, ports
 
 PLANT_TIMEOUT_S = 1.0          # wall seconds without samples before the plant link counts as lost
 HOUSEKEEPING_S = 0.05
@@ -76,7 +76,7 @@ class Autopilot:
 
         self.vehicle = Vehicle(rate_hz=args.rate, workdir=self.workdir)
         self.services = GroundServices(self.vehicle, system_id=self.system_id, work_dir=self.workdir,
-                                       params=self.vehicle.params)
+                                       params=self.vehicle.params, allow_unsigned=args.allow_unsigned)
         if args.signing_key:
             self.services.enable_signing(read_key(args.signing_key), allow_unsigned=args.allow_unsigned)
         self.services.mission.subscribe(self.vehicle.set_mission)
@@ -93,6 +93,7 @@ class Autopilot:
             for link in t.links():
                 self._add_link(link)
         self.running = True
+        self.exit_code = 0        # REBOOT_EXIT_CODE after PREFLIGHT_REBOOT_SHUTDOWN param1 = 1
         self.t_us = 0
         self.next_tick_us = 0
         self.tick_us = max(1, int(1e6 / min(args.rate, MAX_STREAM_HZ)))
@@ -175,6 +176,10 @@ class Autopilot:
                 self.tlog.write(wall_us_epoch(), m.get_msgbuf())
             self.send(self.services.receive(link.link_id, data, self.t_us, addr, stream=link.stream,
                                             transfer_us=wall_us(now_wall)), now_wall)
+        if self.services.commands.reboot_request is not None:     # the ACK is queued: flushed before the exit
+            self.running = False
+            self.exit_code = REBOOT_EXIT_CODE if self.services.commands.reboot_request == "reboot" else 0
+            print(f"autopilot: {self.services.commands.reboot_request} requested", flush=True)
         hb = self.services.gcs_last_heartbeat_us()
         if hb != self._gcs_hb_us:          # only a ground station's HEARTBEAT proves it is alive
             self._gcs_hb_us, self.gcs_heard_wall = hb, now_wall
@@ -256,7 +261,8 @@ class Autopilot:
                 last_house = now
                 self.housekeeping(now)
                 self.flush()
-        return 0
+        self.flush()
+        return self.exit_code
 
     def close_sockets(self) -> None:
         for t in self.transports:

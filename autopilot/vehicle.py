@@ -448,7 +448,7 @@ class Vehicle(SensorCalibration, Reporting):
     def reboot(self, shutdown: bool) -> vp.Result:
         if self.armed:
             return DENIED, "reboot denied: armed"
-        return mavlink.MAV_RESULT_UNSUPPORTED, "reboot not supported in SITL"
+        return mavlink.MAV_RESULT_ACCEPTED, "shutting down" if shutdown else "rebooting"   # process.py exits
 
     def manual_control(self, mc) -> None:
         self.guidance.manual = mc

@@ -1,7 +1,10 @@
 """``minirotor sitl``: one plant and one autopilot as two supervised OS processes.
 
 Ctrl-C (or SIGTERM) stops both; if either child dies the other is stopped and
-the exit is reported; on Linux each child also gets ``PR_SET_PDEATHSIG`` so it
+the exit is reported, except an autopilot that exits with REBOOT_EXIT_CODE
+(PREFLIGHT_REBOOT_SHUTDOWN, as PX4 SITL reboots): a new autopilot process is
+started on the running plant, on the same ports, and reads its parameters
+again (exit 0 after a shutdown request stops both); on Linux each child also gets ``PR_SET_PDEATHSIG`` so it
 dies with the supervisor even if the supervisor is killed with ``-9``: no
 orphans.  The autopilot prints ``STATUS ...`` lines; the supervisor shows the
 latest one in place on a terminal (mode, armed, altitude, position error,
@@ -22,6 +25,7 @@ from link.geo import DEFAULT_HOME
 from link.hil import DEFAULT_RATE_HZ
 
 START_TIMEOUT_S = 30.0
+REBOOT_EXIT_CODE = 75          # the autopilot's exit code for PREFLIGHT_REBOOT_SHUTDOWN param1 = 1: start it again
 
 
 def ports(instance: int) -> dict:
@@ -187,18 +191,28 @@ def main(argv=None, prog="minirotor sitl") -> int:
                     print(status, flush=True)
             elif line:
                 print(("\r\033[K" if tty else "") + f"[{name}] {line}", flush=True)
-            for c in children:
+            for c in list(children):
                 rc = c.proc.poll()
                 if rc is not None and not alive.get(c.name + "_reported"):
                     alive[c.name + "_reported"] = True
                     _drain(out, tty)
-                    if rc == 0 and c.name == "autopilot" and a.exit_after is not None:
+                    if rc == REBOOT_EXIT_CODE and c.name == "autopilot":
+                        # PREFLIGHT_REBOOT_SHUTDOWN: a new autopilot process on the running plant, the same
+                        # ports (UDP links keep their addresses, TCP clients reconnect), parameters re-read
+                        print(("\n" if tty else "") + "minirotor sitl: autopilot rebooting", flush=True)
+                        children[children.index(c)] = Child("autopilot", ap_cmd, out)
+                        alive["autopilot_reported"] = False
+                    elif rc == 0 and c.name == "autopilot" and a.exit_after is not None:
                         print(("\n" if tty else "") + "minirotor sitl: run complete", flush=True)
+                        stop.set()
+                    elif rc == 0 and c.name == "autopilot":
+                        print(("\n" if tty else "") + "minirotor sitl: autopilot shut down; stopping", flush=True)
+                        stop.set()
                     else:
                         print(("\n" if tty else "") + f"minirotor sitl: the {c.name} exited (code {rc}); stopping",
                               file=sys.stderr, flush=True)
                         code = 1
-                    stop.set()
+                        stop.set()
     except KeyboardInterrupt:
         print("\nminirotor sitl: stopping", flush=True)
     finally:

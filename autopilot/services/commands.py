@@ -149,6 +149,7 @@ class CommandService:
         self.build = build
         self.counts: dict[int, int] = {}
         self.in_progress: dict[int, Peer] = {}     # command -> who waits for its final COMMAND_ACK
+        self.reboot_request: str | None = None    # "reboot" | "shutdown" once accepted (the process acts)
         self.guided = False       # the last mode set was ArduCopter's GUIDED (position targets fly OFFBOARD)
         self._handlers: dict[int, Callable] = {
             C.MAV_CMD_COMPONENT_ARM_DISARM: self._arm,
@@ -379,10 +380,14 @@ class CommandService:
         return (ACCEPTED, None), []
 
     def _reboot(self, c: Command, peer, t_us):
-        if _is(c.p1, 1):
-            return self.port.reboot(False), []
-        if _is(c.p1, 2):
-            return self.port.reboot(True), []
+        """param1 1 = reboot, 2 = shutdown the autopilot: the vehicle decides (disarmed only); the process
+        then ends with REBOOT_EXIT_CODE (``minirotor sitl`` starts it again) or 0 (``reboot_request``)."""
+        if _is(c.p1, 1) or _is(c.p1, 2):
+            shutdown = _is(c.p1, 2)
+            result = self.port.reboot(shutdown)
+            if (result[0] if isinstance(result, tuple) else result) == ACCEPTED:
+                self.reboot_request = "shutdown" if shutdown else "reboot"
+            return result, []
         if math.isnan(c.p1) or round(c.p1) == 0:
             return (ACCEPTED, None), []
         return (UNSUPPORTED, "only reboot (1) and shutdown (2)"), []

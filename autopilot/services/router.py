@@ -27,6 +27,7 @@ from link.mavlink import mavlink, new_codec, parse_datagram
 
 from . import modes, telemetry
 from .base import ALL, INFO, WARNING, Outgoing, Peer, statustext, statustexts, targets_us
+from . import signing
 from .commands import CommandService
 from .misc import MiscService
 from .mission import STATE_ACTIVE, MissionService, MISSION_FILE
@@ -75,7 +76,7 @@ class GroundServices:
                  parm_file: str | os.PathLike | None = None,
                  named_values: Callable[[str], bool] | Iterable[str] | None = None,
                  mission_retry_us: int = 500_000, mission_max_retries: int = 6,
-                 stream_hz: dict[int, float] | None = None):
+                 stream_hz: dict[int, float] | None = None, allow_unsigned: bool = False):
         self.port = port
         self.system_id, self.component_id = system_id, component_id
         wd = Path(work_dir) if work_dir is not None else None
@@ -108,7 +109,13 @@ class GroundServices:
             for name in svc.MESSAGES:
                 self._routes[name] = svc.handle
         self._signing: tuple | None = None
-        for w in list(params.load_warnings) + list(self.mission.load_warnings):
+        self._work_dir = wd
+        key_warning = None
+        if wd is not None:                       # a key set by SETUP_SIGNING before a restart
+            key, key_warning = signing.load(wd)
+            if key is not None:
+                self.enable_signing(key, allow_unsigned=allow_unsigned, initial_timestamp=signing.timestamp_now())
+        for w in list(params.load_warnings) + list(self.mission.load_warnings) + [key_warning] * bool(key_warning):
             self._pending_out += [(ALL, m) for m in statustexts(w, WARNING)]   # told on the first tick
 
     # -- links -----------------------------------------------------------------------------
@@ -323,10 +330,21 @@ class GroundServices:
             for lk in self.links.values():
                 lk.codec.signing.secret_key = None
                 lk.codec.signing.sign_outgoing = False
+            self._keep_key(None)
             return self._route([(peer, statustext("signing disabled", INFO))])
         allow = self._signing[1] if self._signing is not None else False
         self.enable_signing(key, allow_unsigned=allow, initial_timestamp=msg.initial_timestamp)
+        self._keep_key(key)
         return self._route([(peer, statustext("signing enabled", INFO))])
+
+    def _keep_key(self, key: bytes | None) -> None:
+        """Persist a SETUP_SIGNING key (or its removal) in the work directory (:mod:`.signing`)."""
+        if self._work_dir is None:
+            return
+        try:
+            signing.save(self._work_dir, key)
+        except OSError as exc:          # signing works on; only the restart would lose it
+            self._pending_out += [(ALL, m) for m in statustexts(f"signing key not saved: {exc}", WARNING)]
 
 
 __all__ = ["GroundServices", "Outgoing", "Peer", "LinkStats", "PARAM_FILE", "MISSION_FILE"]
