@@ -40,6 +40,9 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     p.add_argument("--status", action="store_true", help="print a STATUS line every wall second (minirotor sitl reads it)")
     p.add_argument("--allow-unsigned", action="store_true", help="accept unsigned MAVLink even when a signing key is set")
     p.add_argument("--signing-key", default=None, help="file with a 32-byte MAVLink 2 signing key (hex or raw)")
+    p.add_argument("--inherit-fd", action="append", default=[], metavar="LINK=FD",
+                   help="use this inherited, bound socket for a default link (gcs, api, tcp): minirotor sitl keeps "
+                        "them open across a reboot")
     return p
 
 
@@ -68,8 +71,9 @@ class Autopilot:
         self.transports = []
         self.plant = PlantLink(("127.0.0.1", plant_port), self.system_id)
         try:
+            inherited = parse_inherited(args.inherit_fd)
             for link_id, url, local in urls:
-                self.transports.append(open_transport(url, link_id, local))
+                self.transports.append(open_transport(url, link_id, local, inherited.get(link_id)))
         except Exception:
             self.close_sockets()
             raise
@@ -290,6 +294,18 @@ def next_log_path(logs: Path) -> Path:
     logs.mkdir(parents=True, exist_ok=True)
     numbers = [int(p.stem) for p in logs.glob("[0-9][0-9][0-9][0-9].tlog")]
     return logs / f"{max(numbers, default=0) + 1:04d}.tlog"
+
+
+def parse_inherited(items) -> dict[str, int]:
+    """``["gcs=5", "tcp=7"]`` -> ``{"gcs": 5, "tcp": 7}``."""
+    out = {}
+    for item in items:
+        name, _, fd = item.partition("=")
+        try:
+            out[name] = int(fd)
+        except ValueError:
+            raise ValueError(f"--inherit-fd {item!r}: want LINK=FD") from None
+    return out
 
 
 def read_key(path: str) -> bytes:

@@ -16,6 +16,7 @@ import argparse
 import ctypes
 import queue
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -99,11 +100,41 @@ def child_commands(a) -> tuple[list[str], list[str]]:
     return plant, ap
 
 
+def hold_link_sockets(a) -> dict[str, socket.socket]:
+    """The default links' sockets, bound here so that they outlive an autopilot reboot.
+
+    UDP ``gcs`` (from 18570+N) and ``api`` (from 14580+N), and the TCP
+    listener: datagrams and connections that arrive while the autopilot
+    restarts wait in them.  Raises OSError when a port is taken.
+    """
+    p = ports(a.instance)
+    held: dict[str, socket.socket] = {}
+    try:
+        if not a.no_default_links:
+            for name, port in (("gcs", p["gcs_local"]), ("api", p["api_local"])):
+                u = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                held[name] = u
+                u.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+                u.bind(("127.0.0.1", port))
+        tcp = p["tcp"] if a.tcp is None else a.tcp
+        if tcp:
+            t = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            held["tcp"] = t
+            t.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            t.bind(("127.0.0.1", tcp))
+            t.listen(8)
+    except OSError:
+        for sock in held.values():
+            sock.close()
+        raise
+    return held
+
+
 class Child:
-    def __init__(self, name: str, cmd: list[str], out: queue.Queue):
+    def __init__(self, name: str, cmd: list[str], out: queue.Queue, pass_fds: tuple[int, ...] = ()):
         self.name = name
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                     text=True, bufsize=1, preexec_fn=_die_with_parent)
+                                     text=True, bufsize=1, preexec_fn=_die_with_parent, pass_fds=pass_fds)
         self.thread = threading.Thread(target=self._pump, args=(out,), daemon=True)
         self.thread.start()
 
@@ -149,6 +180,7 @@ def main(argv=None, prog="minirotor sitl") -> int:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     children: list[Child] = []
+    held: dict[str, socket.socket] = {}
     code = 0
     try:
         plant = Child("plant", plant_cmd, out)
@@ -171,7 +203,15 @@ def main(argv=None, prog="minirotor sitl") -> int:
             if time.monotonic() > deadline:
                 print("minirotor sitl: the plant did not start within 30 s", file=sys.stderr)
                 return 1
-        children.append(Child("autopilot", ap_cmd, out))
+        try:
+            held = hold_link_sockets(a)
+        except OSError as exc:
+            print(f"minirotor sitl: a link port is in use ({exc}); another instance? try --instance N",
+                  file=sys.stderr)
+            return 1
+        fds = tuple(sock.fileno() for sock in held.values())
+        ap_cmd += [arg for name, sock in held.items() for arg in ("--inherit-fd", f"{name}={sock.fileno()}")]
+        children.append(Child("autopilot", ap_cmd, out, fds))
         print(endpoints_text(a), flush=True)
         last_status_print = 0.0
         alive = {c.name: True for c in children}
@@ -200,7 +240,7 @@ def main(argv=None, prog="minirotor sitl") -> int:
                         # PREFLIGHT_REBOOT_SHUTDOWN: a new autopilot process on the running plant, the same
                         # ports (UDP links keep their addresses, TCP clients reconnect), parameters re-read
                         print(("\n" if tty else "") + "minirotor sitl: autopilot rebooting", flush=True)
-                        children[children.index(c)] = Child("autopilot", ap_cmd, out)
+                        children[children.index(c)] = Child("autopilot", ap_cmd, out, fds)
                         alive["autopilot_reported"] = False
                     elif rc == 0 and c.name == "autopilot" and a.exit_after is not None:
                         print(("\n" if tty else "") + "minirotor sitl: run complete", flush=True)
@@ -218,6 +258,8 @@ def main(argv=None, prog="minirotor sitl") -> int:
     finally:
         for c in reversed(children):
             c.stop()
+        for sock in held.values():
+            sock.close()
         _drain(out, tty)
     return code
 

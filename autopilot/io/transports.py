@@ -112,10 +112,13 @@ class Transport:
 class UdpTransport(Transport):
     """``udpout`` (fixed target, replies to senders too) or ``udpin`` (answer whoever speaks)."""
 
-    def __init__(self, link_id: str, bind: tuple[str, int], target: tuple[str, int] | None):
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
-        _bind(self.sock, bind, link_id)
+    def __init__(self, link_id: str, bind: tuple[str, int], target: tuple[str, int] | None,
+                 sock: socket.socket | None = None):
+        if sock is None:
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+            _bind(sock, bind, link_id)
+        self.sock = sock
         self.sock.setblocking(False)
         self.sockets = [self.sock]
         self.link = Link(link_id, self, default_peer=target)
@@ -147,11 +150,13 @@ class UdpTransport(Transport):
 class TcpServerTransport(Transport):
     """``tcpin``: every accepted client is its own link (MAVProxy's ``--master tcp:...``)."""
 
-    def __init__(self, link_id: str, bind: tuple[str, int]):
-        self.listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        _bind(self.listener, bind, link_id)
-        self.listener.listen(4)
+    def __init__(self, link_id: str, bind: tuple[str, int], sock: socket.socket | None = None):
+        if sock is None:
+            sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            _bind(sock, bind, link_id)
+            sock.listen(4)
+        self.listener = sock
         self.listener.setblocking(False)
         self.link_id = link_id
         self.clients: dict[socket.socket, Link] = {}
@@ -227,10 +232,16 @@ class TcpServerTransport(Transport):
         self.listener.close()
 
 
-def open_transport(url: str, link_id: str, local_port: int | None = None) -> Transport:
+def open_transport(url: str, link_id: str, local_port: int | None = None, fd: int | None = None) -> Transport:
+    """The transport for ``url``; ``fd``: an inherited socket, already bound (and listening, for TCP), that
+    the supervisor keeps open across an autopilot reboot (``minirotor sitl``)."""
     kind, host, port = parse_url(url)
+    sock = None
+    if fd is not None:
+        sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM if kind == "tcpin" else socket.SOCK_DGRAM,
+                             fileno=fd)
     if kind == "udpout":
-        return UdpTransport(link_id, (host, local_port or 0), (host, port))
+        return UdpTransport(link_id, (host, local_port or 0), (host, port), sock)
     if kind == "udpin":
-        return UdpTransport(link_id, (host, port), None)
-    return TcpServerTransport(link_id, (host, port))
+        return UdpTransport(link_id, (host, port), None, sock)
+    return TcpServerTransport(link_id, (host, port), sock)

@@ -60,11 +60,10 @@ def test_reboot_rereads_parameters_and_keeps_the_signing_key():
             assert _recv(c, "STATUSTEXT", 10, lambda m: "signing enabled" in m.text) is not None
             assert json.loads((wd / "signing.json").read_text())["key"] == KEY.hex()
             c.setup_signing(KEY, sign_outgoing=True)
-            # a value changed behind the running autopilot's back: only a re-read can see it
-            data = json.loads((wd / "params.json").read_text()) if (wd / "params.json").exists() else \
-                {"format": "minirotor-params", "version": 2, "params": {}}
-            data["params"]["RTL_LAND_DELAY"] = 7.5
-            (wd / "params.json").write_text(json.dumps(data))
+            # a value set before the reboot: the new process can only know it from the parameter file
+            c.mav.param_set_send(1, 1, b"RTL_LAND_DELAY", 7.5, M.MAV_PARAM_TYPE_REAL32)
+            assert _recv(c, "PARAM_VALUE", 10, lambda m: m.param_id == "RTL_LAND_DELAY" and m.param_value == 7.5)
+            assert _log(v).count("autopilot: system id") == 1
             c.mav.command_long_send(1, 1, M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 0, 1, 0, 0, 0, 0, 0, 0)
             ack = _recv(c, "COMMAND_ACK", 10, lambda m: m.command == M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN)
             assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
@@ -74,10 +73,12 @@ def test_reboot_rereads_parameters_and_keeps_the_signing_key():
                 time.sleep(0.1)
             # the new process: signed clients are served, the value on disk was read, the key still holds
             assert _param(c, "RTL_LAND_DELAY", 20) == 7.5
+            assert _log(v).count("autopilot: system id") == 2
             assert v.processes.alive()
             with pytest.raises(ParamError):
                 v.param_get("RTL_LAND_DELAY", timeout_s=0.5, retries=2)      # unsigned: dropped
             c.mav.setup_signing_send(1, 1, [0] * 32, 0)                        # signing remove
+            c.disable_signing()
             assert _recv(c, "STATUSTEXT", 10, lambda m: "signing disabled" in m.text) is not None
             assert not (wd / "signing.json").exists()
             assert v.param_get("RTL_LAND_DELAY") == 7.5
