@@ -9,6 +9,7 @@ vehicle really did.  Waits are bounded in wall time; MAVProxy is ended by PID.
 from __future__ import annotations
 
 import math
+import struct
 
 import pytest
 
@@ -46,7 +47,8 @@ def test_mavproxy_params_mission_arm_and_mission_start(tmp_path):
             mp.cmd("param fetch")
             assert int(mp.expect(r"Received (\d+) parameters", 15).group(1)) == n
             mp.cmd("param show EST_TYPE")
-            assert float(mp.expect(r"EST_TYPE\s+(\S+)", 5).group(1)) == 5.0        # integer-valued REAL32
+            shown = float(mp.expect(r"EST_TYPE\s+(\S+)", 5).group(1))     # INT32 5, bytewise: MAVProxy shows
+            assert shown != 5.0 and struct.unpack("<i", struct.pack("<f", shown))[0] == 5   # the float, 7e-45
             # param set (MAVProxy sends REAL32) -> the other ground station sees the change
             mp.cmd("param set FS_GCS_HOVER 3.5")
             v.wait_until(lambda v: v.param_get("FS_GCS_HOVER") == 3.5, timeout_sim_s=30, timeout_wall_s=10)

@@ -64,16 +64,21 @@ async def session(port: int, v) -> dict:
         assert await first(tel.subscribe_armed()) is False
         seen["mode0"] = await first(tel.subscribe_flight_mode())
 
-        # parameters: every value is REAL32 on the wire, integer-valued for enums like EST_TYPE
-        assert await asyncio.wait_for(par.get_param_float("EST_TYPE"), 10) == 5.0
+        # parameters: integer ones are INT32 (bytewise), the rest REAL32
+        seen["est_type_int"] = await asyncio.wait_for(par.get_param_int("EST_TYPE"), 10)
         try:
-            seen["est_type_int"] = await asyncio.wait_for(par.get_param_int("EST_TYPE"), 10)
-        except ParamError as e:                     # MAVSDK: the wire type is REAL32, not INT32
-            seen["est_type_int"] = e.result
-        await asyncio.wait_for(par.set_param_float("FS_GCS_HOVER", 2.5), 10)   # counts only on an identical echo
+            seen["est_type_float"] = await asyncio.wait_for(par.get_param_float("EST_TYPE"), 10)
+        except ParamError as e:                     # MAVSDK compares wire types
+            seen["est_type_float"] = e.result
+        await asyncio.wait_for(par.set_param_int("FS_GCS_ACT", 2), 10)          # counts only on an identical echo
+        assert await asyncio.wait_for(par.get_param_int("FS_GCS_ACT"), 10) == 2
+        assert v.param_get("FS_GCS_ACT") == 2.0                                 # the vehicle holds 2
+        await asyncio.wait_for(par.set_param_int("FS_GCS_ACT", 1), 10)
+        await asyncio.wait_for(par.set_param_float("FS_GCS_HOVER", 2.5), 10)
         assert await asyncio.wait_for(par.get_param_float("FS_GCS_HOVER"), 10) == 2.5
         allp = await asyncio.wait_for(par.get_all_params(), 20)
         seen["n_params"] = len(allp.float_params) + len(allp.int_params)
+        seen["int_params"] = {p.name: p.value for p in allp.int_params}
 
         # mission upload and download (MISSION_INT)
         home = v.home_or_request(5.0)
@@ -93,31 +98,37 @@ async def session(port: int, v) -> dict:
         assert abs(home_m.latitude_deg - home.lat_deg) < 1e-6
         await asyncio.wait_for(act.arm(), 10)
         assert await first(tel.subscribe_armed(), pred=bool)
-        await asyncio.wait_for(act.set_takeoff_altitude(3.0), 10)
+        # action.takeoff(): MAVSDK's takeoff altitude, above home (items 1 and 2 of issue 14, no special case)
+        await asyncio.wait_for(act.set_takeoff_altitude(6.0), 10)
         try:
             await asyncio.wait_for(act.takeoff(), 10)
             seen["takeoff"] = "accepted"
         except ActionError as e:
             seen["takeoff"] = e.result
-        await asyncio.wait_for(mis.start_mission(), 10)          # DO_SET_MODE AUTO.MISSION while armed
-        seen["mission_mode"] = await first(tel.subscribe_flight_mode(), 10,
-                                           pred=lambda fm: fm in (FlightMode.TAKEOFF, FlightMode.MISSION))
-        await first(tel.subscribe_position(), 40, pred=lambda p: p.relative_altitude_m > 1.5)
+        await first(tel.subscribe_position(), 60, pred=lambda p: p.relative_altitude_m > 5.5)
         seen["in_air"] = await first(tel.subscribe_in_air(), 20, pred=bool)
+        seen["hold_mode"] = await first(tel.subscribe_flight_mode(), 30, pred=lambda fm: fm == FlightMode.HOLD)
+        v.wait_until(lambda v: v.sim_time_s is not None, 5)
+        t0 = v.sim_time_s
+        alts = []
+        v.wait_until(lambda v: alts.append(v.altitude_rel_m) or v.sim_time_s > t0 + 5, 20)
+        seen["hold_alts"] = [a for a in alts if a is not None]
+        await asyncio.wait_for(mis.start_mission(), 10)          # DO_SET_MODE AUTO.MISSION, in the air
+        seen["mission_mode"] = await first(tel.subscribe_flight_mode(), 10, pred=lambda fm: fm == FlightMode.MISSION)
     return seen
 
 
 def test_mavsdk_connect_telemetry_params_mission_takeoff():
     port = free_udp_port()
     with sitl(speedup=10, seed=6, extra_args=["--gcs", f"udpout:127.0.0.1:{port}"]) as v:
-        seen = asyncio.run(asyncio.wait_for(session(port, v), 120))
+        seen = asyncio.run(asyncio.wait_for(session(port, v), 150))
     assert seen["mode0"] == FlightMode.POSCTL                         # the ground default, decoded PX4-style
-    assert seen["mission_mode"] in (FlightMode.TAKEOFF, FlightMode.MISSION)
-    assert seen["in_air"]
-    # MAVSDK 4.1 sends NAV_TAKEOFF with param7 = its *relative* takeoff altitude (3.0) to a generic
-    # autopilot; param7 is AMSL here (interfaces.md 4), so the vehicle refuses a target below home
-    # instead of calling the takeoff complete on the ground.  See the report.
-    assert getattr(seen["takeoff"], "name", seen["takeoff"]) == "COMMAND_DENIED", seen["takeoff"]
+    # issue 14, MAVSDK rows: takeoff() climbs to set_takeoff_altitude and holds; get_param_int works
+    assert seen["takeoff"] == "accepted", seen["takeoff"]
+    assert seen["in_air"] and seen["hold_mode"] == FlightMode.HOLD
+    assert seen["hold_alts"] and all(5.0 < a < 7.0 for a in seen["hold_alts"]), seen["hold_alts"]
+    assert seen["mission_mode"] == FlightMode.MISSION
     assert seen["n_params"] >= 80
-    # get_param_int on an integer parameter: MAVSDK compares wire types, and the wire type is REAL32
-    assert getattr(seen["est_type_int"], "name", seen["est_type_int"]) == "WRONG_TYPE"
+    assert seen["est_type_int"] == 5
+    assert getattr(seen["est_type_float"], "name", seen["est_type_float"]) == "WRONG_TYPE"
+    assert seen["int_params"]["EST_TYPE"] == 5 and seen["int_params"]["FS_GCS_ACT"] == 1
