@@ -115,7 +115,8 @@ class VehiclePort(Protocol):
         """Start a calibration; return IN_PROGRESS or ACCEPTED, report completion with a STATUSTEXT."""
 
     def reboot(self, shutdown: bool) -> Result:
-        """PREFLIGHT_REBOOT_SHUTDOWN (only when disarmed)."""
+        """PREFLIGHT_REBOOT_SHUTDOWN (only when disarmed); on ACCEPTED the process exits (and ``minirotor sitl``
+        starts a new one for a reboot)."""
 
     def manual_control(self, mc: ManualControl) -> None: ...
 
