@@ -77,6 +77,9 @@ ARDUCOPTER: dict[int, tuple[str, Mode]] = {0: ("STABILIZE", Mode.STABILIZED), 2:
                    5: ("LOITER", Mode.POSCTL), 6: ("RTL", Mode.AUTO_RTL), 9: ("LAND", Mode.AUTO_LAND),
                    16: ("POSHOLD", Mode.POSCTL)}
 GUIDED = 4
+# the modes a vehicle set to GUIDED passes through (arming on the ground gives POSCTL, a takeoff
+# AUTO.TAKEOFF, a position target OFFBOARD); leaving them ends GUIDED
+GUIDED_FAMILY = frozenset({Mode.AUTO_LOITER, Mode.AUTO_TAKEOFF, Mode.OFFBOARD, Mode.POSCTL})
 ARDUCOPTER_NAMES = {1: "ACRO", 7: "CIRCLE", 11: "DRIFT", 13: "SPORT", 14: "FLIP", 15: "AUTOTUNE", 17: "BRAKE",
                     18: "THROW", 19: "AVOID_ADSB", 20: "GUIDED_NOGPS", 21: "SMART_RTL", 22: "FLOWHOLD",
                     23: "FOLLOW", 24: "ZIGZAG", 25: "SYSTEMID", 26: "AUTOROTATE", 27: "AUTO_RTL", 28: "TURTLE"}

@@ -215,6 +215,8 @@ class GroundServices:
         if snapshot is not None:
             self.snapshot = snapshot
         s = self.snapshot
+        if self.commands.guided and modes.decode(s.custom_mode) not in modes.GUIDED_FAMILY:
+            self.commands.guided = False         # the vehicle left GUIDED by itself (failsafe, landing, ...)
         res = self.mission.tick(t_us if transfer_us is None else transfer_us)
         res += self.misc.tick(t_us)
         for name in self._pending_params:

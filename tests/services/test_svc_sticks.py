@@ -75,5 +75,12 @@ def test_guided_position_target_switches_to_offboard(net, gs, gcs, vehicle):
     gcs.send(M.MAVLink_set_position_target_local_ned_message(0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0b110111111000,
                                                              5.0, 0.0, -8.0, 0, 0, 0, 0, 0, 0, 0, 0))
     assert ("set_mode", int(Mode.OFFBOARD)) in vehicle.calls
-    gcs.send(M.MAVLink_set_mode_message(1, base, int(Mode.POSCTL)))       # any other mode ends GUIDED
+    net.tick(snapshot=VehicleSnapshot(custom_mode=int(Mode.OFFBOARD), armed=True,
+                                      landed_state=M.MAV_LANDED_STATE_IN_AIR))
+    assert gs.commands.guided
+    gcs.send(M.MAVLink_set_mode_message(1, base, int(Mode.POSCTL)))       # any other mode request ends GUIDED
     assert not gs.commands.guided
+    gcs.send(M.MAVLink_set_mode_message(1, base, 4))
+    net.tick(snapshot=VehicleSnapshot(custom_mode=int(Mode.AUTO_RTL), armed=True,
+                                      landed_state=M.MAV_LANDED_STATE_IN_AIR))
+    assert not gs.commands.guided                                          # ... and so does the vehicle leaving it
