@@ -99,7 +99,8 @@ def test_mavproxy_wp_load_arm_mode_auto_flies_the_mission(tmp_path):
 
 @needs_mavproxy
 def test_mavproxy_guided_takeoff_rtl_and_integer_params(tmp_path):
-    """Row 2: ``mode GUIDED``, ``arm throttle``, ``takeoff 8`` climbs to 8 m and holds; ``param show/set``."""
+    """Row 2: ``mode GUIDED``, ``arm throttle``, ``takeoff 8`` climbs to 8 m and holds; ``param show/set``;
+    ``mode ALT_HOLD`` with ``rc 3 1850`` climbs; ``mode RTL``."""
     tcp = free_tcp_port()
     with sitl(speedup=0, seed=4, extra_args=["--tcp", str(tcp)]) as v:
         mp = MavProxy(f"tcp:127.0.0.1:{tcp}", tmp_path / "mavproxy")
@@ -127,6 +128,14 @@ def test_mavproxy_guided_takeoff_rtl_and_integer_params(tmp_path):
                          what="climb to 8 m")
             v.wait_until(lambda v: v.custom_mode == AUTO_LOITER, timeout_sim_s=20, timeout_wall_s=20)
             assert (v.altitude_rel_m or 0) < 9.0
+            # MAVProxy's sticks: `rc 3 1850` (RC_CHANNELS_OVERRIDE at 10 Hz, the other channels released)
+            mp.cmd("mode ALT_HOLD")
+            v.wait_until(lambda v: v.custom_mode == ALTCTL, timeout_sim_s=10, timeout_wall_s=10, what="ALT_HOLD")
+            mp.cmd("module load rc")
+            mp.cmd("rc 3 1850")
+            a0, t0 = v.altitude_rel_m, v.sim_time_s
+            v.wait_until(lambda v: v.sim_time_s > t0 + 3.0, timeout_sim_s=10, timeout_wall_s=20)
+            assert v.altitude_rel_m - a0 > 2.0, v.altitude_rel_m - a0
             mp.cmd("mode RTL")
             v.wait_until(lambda v: v.custom_mode == AUTO_RTL, timeout_sim_s=10, timeout_wall_s=10, what="RTL")
         finally:
