@@ -138,6 +138,9 @@ def test_mavproxy_guided_takeoff_rtl_and_integer_params(tmp_path):
             assert v.altitude_rel_m - a0 > 2.0, v.altitude_rel_m - a0
             mp.cmd("mode RTL")
             v.wait_until(lambda v: v.custom_mode == AUTO_RTL, timeout_sim_s=10, timeout_wall_s=10, what="RTL")
+            # the limit documented in docs/mavlink.md: MAVProxy compared the INT32 echo with its float and
+            # gave up on a set that the vehicle had taken
+            mp.expect(r"Failed to set FS_GCS_ACT", 10, since_start=True)
         finally:
             mp.close()
         assert mp.proc.poll() is not None
