@@ -10,7 +10,6 @@ import pytest
 from link.mavlink import mavlink as M
 from autopilot.services.params import (ParamStore, decode_set_value, encode_wire_value, is_c_cast)
 
-from conftest import Net
 
 
 def bytewise(i: int) -> float:
