@@ -11,7 +11,6 @@ from link.mavlink import mavlink as M
 from autopilot.services.params import (ParamStore, decode_set_value, encode_wire_value, is_c_cast)
 
 
-
 def bytewise(i: int) -> float:
     return struct.unpack("<f", struct.pack("<i", i))[0]
 
