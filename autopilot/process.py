@@ -19,7 +19,7 @@ from pathlib import Path
 
 from autopilot.io.plant_link import PlantLink
 from autopilot.io.transports import PortInUse, open_transport
-from autopilot.services import telemetry
+from autopilot.services import signing, telemetry
 from autopilot.services.base import Outgoing
 from autopilot.services.tlog import TlogWriter
 from link import hil
@@ -80,7 +80,8 @@ class Autopilot:
 
         self.vehicle = Vehicle(rate_hz=args.rate, workdir=self.workdir)
         self.services = GroundServices(self.vehicle, system_id=self.system_id, work_dir=self.workdir,
-                                       params=self.vehicle.params, allow_unsigned=args.allow_unsigned)
+                                       params=self.vehicle.params, allow_unsigned=args.allow_unsigned,
+                                       signing_timestamp=signing.timestamp_from_unix(time.time()))
         if args.signing_key:
             self.services.enable_signing(read_key(args.signing_key), allow_unsigned=args.allow_unsigned)
         self.services.mission.subscribe(self.vehicle.set_mission)

@@ -69,6 +69,8 @@ class GroundServices:
     named_values : which NAMED_VALUE_FLOAT names to stream (a predicate or a collection; None = all).
     mission_retry_us, mission_max_retries : vehicle-side mission transfer timeouts.
     stream_hz : default rates to change, ``{msg_id: hz}`` (0 = off).
+    allow_unsigned, signing_timestamp : for a signing key kept in ``work_dir`` (:mod:`.signing`): accept
+        unsigned input too; the signing timestamp to start from (the process's wall clock).
     """
 
     def __init__(self, port: VehiclePort, *, system_id: int = 1, component_id: int = 1,
@@ -76,7 +78,8 @@ class GroundServices:
                  parm_file: str | os.PathLike | None = None,
                  named_values: Callable[[str], bool] | Iterable[str] | None = None,
                  mission_retry_us: int = 500_000, mission_max_retries: int = 6,
-                 stream_hz: dict[int, float] | None = None, allow_unsigned: bool = False):
+                 stream_hz: dict[int, float] | None = None, allow_unsigned: bool = False,
+                 signing_timestamp: int = 0):
         self.port = port
         self.system_id, self.component_id = system_id, component_id
         wd = Path(work_dir) if work_dir is not None else None
@@ -114,7 +117,7 @@ class GroundServices:
         if wd is not None:                       # a key set by SETUP_SIGNING before a restart
             key, key_warning = signing.load(wd)
             if key is not None:
-                self.enable_signing(key, allow_unsigned=allow_unsigned, initial_timestamp=signing.timestamp_now())
+                self.enable_signing(key, allow_unsigned=allow_unsigned, initial_timestamp=signing_timestamp)
         for w in list(params.load_warnings) + list(self.mission.load_warnings) + [key_warning] * bool(key_warning):
             self._pending_out += [(ALL, m) for m in statustexts(w, WARNING)]   # told on the first tick
 

@@ -6,25 +6,25 @@
 operator's own file and is not copied here.
 
 The signing timestamp is wall time by MAVLink's definition (10 us units since
-2015-01-01): a restarted autopilot starts from the clock, so a ground station
-that stayed connected still sees its timestamps increase.
+2015-01-01): the process passes the clock's reading to ``GroundServices``
+(``signing_timestamp``), so after a restart a ground station that stayed
+connected still sees the timestamps increase.
 """
 from __future__ import annotations
 
 import json
 import os
-import time
 from pathlib import Path
 
 from . import persist
 
 KEY_FILE = "signing.json"
-EPOCH_2015 = 1420070400
+EPOCH_2015 = 1420070400       # the signing timestamp's origin, Unix seconds
 
 
-def timestamp_now() -> int:
-    """The MAVLink signing timestamp of this instant (10 us since 2015-01-01 UTC)."""
-    return int((time.time() - EPOCH_2015) * 1e5)
+def timestamp_from_unix(unix_s: float) -> int:
+    """The MAVLink signing timestamp (10 us since 2015-01-01 UTC) of a Unix time."""
+    return int((unix_s - EPOCH_2015) * 1e5)
 
 
 def load(work_dir: str | os.PathLike) -> tuple[bytes | None, str | None]:
