@@ -1,9 +1,11 @@
 """Command microservice: COMMAND_LONG / COMMAND_INT dispatch, one COMMAND_ACK to the sender for every command.
 
 https://mavlink.io/en/services/command.html.  Unknown commands get
-MAV_RESULT_UNSUPPORTED; NaN means "not set, use the default" in every field
-(interfaces.md 4).  A result other than ACCEPTED / IN_PROGRESS comes with a
-STATUSTEXT carrying the vehicle's reason.  The SET_MODE message is handled
+MAV_RESULT_UNSUPPORTED.  Every handled command's numbers are checked first by
+:mod:`validate` (NaN only where it means "not set, use the default",
+interfaces.md 4; ranges and the NAV_* limits): a refusal is DENIED with a
+STATUSTEXT naming the field, and the vehicle never sees the command.  A result
+other than ACCEPTED / IN_PROGRESS comes with a STATUSTEXT carrying the reason.  The SET_MODE message is handled
 here too and answered with COMMAND_ACK ``command = 11`` (as ArduPilot does).
 
 Position conventions
@@ -17,7 +19,8 @@ NAV_TAKEOFF altitude (one rule for PX4 and ArduPilot clients, :func:`takeoff_tar
     A param7 at or above home's AMSL altitude is AMSL; one below it would put
     the target under home (into the ground), so it is read as relative to
     home.  NaN = MIS_TAKEOFF_ALT above home.  The result must lie between
-    MIN_TAKEOFF_M and the MIS_TAKEOFF_ALT upper bound above home, else DENIED.
+    MIN_TAKEOFF_M and NAV_ALT_MAX (at most the MIS_TAKEOFF_ALT bound, 120 m)
+    above home, else DENIED.
     COMMAND_INT takes its frame as written (GLOBAL = AMSL, RELATIVE_ALT =
     above home); an AMSL target below home is DENIED there.
 """
@@ -29,7 +32,7 @@ from dataclasses import dataclass
 
 from link.mavlink import mavlink
 
-from . import modes
+from . import modes, validate
 from .base import INFO, WARNING, Peer, statustexts
 from .vehicle_port import Calibration, Result, VehiclePort, VehicleSnapshot
 
@@ -89,7 +92,8 @@ def _is(v: float, target: float) -> bool:
     return not math.isnan(v) and round(v) == target
 
 
-def takeoff_target(z: float, frame: int, is_int: bool, home_amsl: float | None) -> tuple[float | None, str | None]:
+def takeoff_target(z: float, frame: int, is_int: bool, home_amsl: float | None,
+                   ceiling_m: float = MAX_TAKEOFF_M) -> tuple[float | None, str | None]:
     """NAV_TAKEOFF altitude as AMSL metres (None = the MIS_TAKEOFF_ALT default), or an error text.
 
     See the module docstring: param7 below home is relative to home (ArduPilot), at or above
@@ -100,7 +104,7 @@ def takeoff_target(z: float, frame: int, is_int: bool, home_amsl: float | None) 
     if not math.isfinite(z):
         return None, f"altitude {z} is not finite"
     if home_amsl is None:
-        return None, "no home position yet"
+        return None, "needs a home position (AMSL or above home?)"
     if is_int and frame in RELATIVE_FRAMES:
         rel = z
     elif is_int and frame not in GLOBAL_FRAMES:
@@ -109,10 +113,16 @@ def takeoff_target(z: float, frame: int, is_int: bool, home_amsl: float | None) 
         rel = z - home_amsl
     else:
         rel = z                     # COMMAND_LONG below home: ArduPilot's "above home"
-    if not MIN_TAKEOFF_M <= rel <= MAX_TAKEOFF_M:
-        return None, (f"{rel:.1f} m above home is outside {MIN_TAKEOFF_M:g}..{MAX_TAKEOFF_M:g} m "
+    top = min(MAX_TAKEOFF_M, ceiling_m)
+    if not MIN_TAKEOFF_M <= rel <= top:
+        return None, (f"{rel:.1f} m above home outside {MIN_TAKEOFF_M:g}..{top:g} m "
                       f"(param7: AMSL, or above home when below home's {home_amsl:.1f} m AMSL)")
     return home_amsl + rel, None
+
+
+def protocol_version_msg():
+    """PROTOCOL_VERSION (the project dialect): MAVLink 2 in use, 1 and 2 understood."""
+    return mavlink.MAVLink_protocol_version_message(200, 100, 200, [0] * 8, [0] * 8)
 
 
 def autopilot_version_msg(system_id: int):
@@ -148,6 +158,7 @@ class CommandService:
         self.snapshot = snapshot or VehicleSnapshot
         self.build = build
         self.counts: dict[int, int] = {}
+        self.refused = 0                            # commands refused by the validation layer
         self.in_progress: dict[int, Peer] = {}     # command -> who waits for its final COMMAND_ACK
         self.reboot_request: str | None = None    # "reboot" | "shutdown" once accepted (the process acts)
         self.guided = False       # the last mode set was ArduCopter's GUIDED (position targets fly OFFBOARD)
@@ -168,6 +179,7 @@ class CommandService:
             C.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._reboot,
             C.MAV_CMD_REQUEST_MESSAGE: self._request_message,
             C.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: self._capabilities,
+            C.MAV_CMD_REQUEST_PROTOCOL_VERSION: lambda c, p, t: ((ACCEPTED, None), [protocol_version_msg()]),
             C.MAV_CMD_SET_MESSAGE_INTERVAL: self._set_interval,
             C.MAV_CMD_GET_MESSAGE_INTERVAL: self._get_interval,
             C.MAV_CMD_GET_HOME_POSITION: self._get_home,
@@ -187,6 +199,10 @@ class CommandService:
         handler = self._handlers.get(cmd.command)
         if handler is None:
             return self._ack(peer, cmd.command, (UNSUPPORTED, None), [])
+        refusal = validate.check_command(cmd, validate.Limits.of(self.params, self.snapshot()))
+        if refusal is not None:
+            self.refused += 1
+            return self._ack(peer, cmd.command, (DENIED, refusal.text), [])
         try:
             result, extra = handler(cmd, peer, t_us)
         except Exception as exc:  # a vehicle bug is a FAILED ack, never a silent drop
@@ -267,9 +283,10 @@ class CommandService:
         return self._set_mode(m, False), []
 
     def _takeoff(self, c: Command, peer, t_us):
-        alt, err = takeoff_target(c.z, c.frame, c.is_int, self.snapshot().home_alt_amsl_m)
+        ceiling = self.params.get("NAV_ALT_MAX", MAX_TAKEOFF_M) if self.params is not None else MAX_TAKEOFF_M
+        alt, err = takeoff_target(c.z, c.frame, c.is_int, self.snapshot().home_alt_amsl_m, ceiling)
         if err:
-            return (DENIED, f"takeoff: {err}"), []
+            return (DENIED, f"NAV_TAKEOFF: z (altitude) {err}"), []
         return self.port.takeoff(alt), []
 
     def _mission_start(self, c: Command, peer, t_us):
@@ -398,6 +415,10 @@ class CommandService:
         msg_id = int(c.p1)
         if msg_id == C.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             return (ACCEPTED, None), [autopilot_version_msg(self.system_id)]
+        if msg_id == C.MAVLINK_MSG_ID_PROTOCOL_VERSION:
+            return (ACCEPTED, None), [protocol_version_msg()]
+        if msg_id == C.MAVLINK_MSG_ID_MESSAGE_INTERVAL:      # param2: the message whose interval is asked
+            return self._interval_of(c.p2, peer)
         if self.build is None:
             return (UNSUPPORTED, None), []
         msgs = self.build(msg_id, c.p2, self.snapshot())
@@ -426,8 +447,12 @@ class CommandService:
         return (ACCEPTED, None), []
 
     def _get_interval(self, c: Command, peer, t_us):
-        if self.streams is None or math.isnan(c.p1):
-            return (DENIED, None), []
-        iv = self.streams.interval_us(peer.link_id, int(c.p1))
+        return self._interval_of(c.p1, peer)
+
+    def _interval_of(self, msg_id: float, peer: Peer):
+        """MESSAGE_INTERVAL for ``msg_id`` on the asker's link (-1 = not sent, 0 = not available)."""
+        if self.streams is None or math.isnan(msg_id) or msg_id < 0:
+            return (DENIED, "message interval: no message id"), []
+        iv = self.streams.interval_us(peer.link_id, int(msg_id))
         wire = 0 if iv < 0 else (-1 if iv == 0 else iv)
-        return (ACCEPTED, None), [mavlink.MAVLink_message_interval_message(int(c.p1), wire)]
+        return (ACCEPTED, None), [mavlink.MAVLink_message_interval_message(int(msg_id), wire)]

@@ -68,7 +68,8 @@ CONTROL_BITS = (S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | S.MAV_SYS_STATUS_
 def sys_status(s: VehicleSnapshot):
     """Present/enabled/health bits; the geofence is always healthy (MAVProxy prints "fence breach" otherwise).
 
-    errors_count1 / errors_count2 carry the scheduler's missed deadlines (slips) and overruns;
+    errors_count1 / errors_count2 carry the scheduler's missed deadlines (slips) and overruns,
+    errors_count3 the faults the flight core caught in its 120 Hz path;
     errors_comm is filled by the router (malformed input on all links).
     """
     health = CONTROL_BITS | S.MAV_SYS_STATUS_GEOFENCE
@@ -87,7 +88,8 @@ def sys_status(s: VehicleSnapshot):
         present, present, health & present, _i(s.load_pct * 10, 0, 1000),
         _i(s.battery_voltage_v * 1000, 0, UINT16_MAX - 1, UINT16_MAX), _i(s.battery_current_a * 100, -1, INT16_MAX, -1),
         max(-1, min(100, int(s.battery_remaining_pct))), 0, 0,
-        _i(s.sched_slips, 0, UINT16_MAX), _i(s.sched_overruns, 0, UINT16_MAX), 0, 0, 0, 0, 0)
+        _i(s.sched_slips, 0, UINT16_MAX), _i(s.sched_overruns, 0, UINT16_MAX), _i(s.core_faults, 0, UINT16_MAX),
+        0, 0, 0, 0)
 
 
 def attitude(s: VehicleSnapshot):
@@ -118,6 +120,10 @@ def _hdg_cdeg(yaw_rad: float) -> int:
 
 
 def global_position_int(s: VehicleSnapshot):
+    """GLOBAL_POSITION_INT, or None before the first fix (PX4 sends none until its global position is valid:
+    a ground station would draw 0, 0 off the coast of Africa)."""
+    if not (math.isfinite(s.lat_deg) and math.isfinite(s.lon_deg)):
+        return None
     vn, ve, vd = s.vel_ned_m_s
     return mavlink.MAVLink_global_position_int_message(
         boot_ms(s), _e7(s.lat_deg), _e7(s.lon_deg), _i(s.alt_amsl_m * 1000, -2**31, 2**31 - 1),
@@ -126,6 +132,9 @@ def global_position_int(s: VehicleSnapshot):
 
 
 def local_position_ned(s: VehicleSnapshot):
+    """LOCAL_POSITION_NED (from home), or None while there is no home: before the first fix it would be 0, 0."""
+    if s.home_lat_deg is None:
+        return None
     return mavlink.MAVLink_local_position_ned_message(boot_ms(s), *s.pos_ned_m, *s.vel_ned_m_s)
 
 

@@ -15,6 +15,7 @@ import pytest
 from link.mavlink import mavlink as M
 from autopilot.services.base import f32
 from autopilot.services.params import ParamStore, SetResult, decode_wire_value, parse_parm
+from autopilot.services.router import GroundServices
 
 from conftest import Net, make_defs
 
@@ -167,6 +168,10 @@ WRITER = textwrap.dedent("""
     from autopilot.services.mission_items import MissionItem
     s = ParamStore.in_work_dir({wd!r}, make_defs(40))
     m = MissionService({wd!r} + "/mission.json")
+    for d in s.defs[5:]:
+        s._values[d.name] = 0.0          # one complete file before the first kill (a loaded machine may
+    s.save()                             # not run the loop below within the first sleep)
+    m.replace((MissionItem(0, 16, 3, lat_deg=1.0, lon_deg=2.0, alt_m=0.0),))
     print("ready", flush=True)
     for i in itertools.count():
         v = float(i % 1000)
@@ -214,3 +219,27 @@ def test_the_real_parameter_table_lists(tmp_path, vehicle):
     for p, v in zip(PARAMS, vals):
         assert wire(v) == f32(p.default)
         assert v.param_type == (M.MAV_PARAM_TYPE_INT32 if p.integer else M.MAV_PARAM_TYPE_REAL32)
+
+
+@pytest.mark.parametrize("saved", [
+    {"params": {"ALT_KP": "inf", "HDG_KP": 1e9, "EST_TYPE": "abc", "NAV_ALT_MAX": None, "POS_KP": [1, 2]}},
+    {"params": ["ALT_KP", 1.0]},
+    ["not", "a", "table"],
+])
+def test_bad_persisted_values_refused_on_load_defaults_used(tmp_path, saved):
+    """Issue 9 item 5: a bad params.json never stops the start; each bad value is refused with a
+    STATUSTEXT and its default kept."""
+    import json
+    from autopilot.params import PARAMS
+    from autopilot.services.vehicle_edge import VehicleEdge
+    (tmp_path / "params.json").write_text(json.dumps(saved))
+    v = VehicleEdge.in_work_dir(tmp_path)             # what `minirotor autopilot` builds first
+    for d in PARAMS:
+        assert v.params[d.name] == d.default
+    gs = GroundServices(v, system_id=1, work_dir=tmp_path, params=v.params)
+    gs.add_link("gcs")
+    texts = "".join(o.msg.text for o in gs.tick(0) if o.msg.get_type() == "STATUSTEXT")
+    assert texts and "params.json" in texts
+    if isinstance(saved, dict) and isinstance(saved["params"], dict):
+        for name in saved["params"]:
+            assert name in texts
