@@ -18,7 +18,7 @@ KEY = bytes(range(1, 33))
 
 def _tcp(port: int, key: bytes | None = None):
     c = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port}", source_system=254, source_component=190,
-                                   dialect="development", autoreconnect=True)
+                                   autoreconnect=True)
     if key is not None:
         c.setup_signing(key, sign_outgoing=True)
     return c
