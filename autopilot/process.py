@@ -20,12 +20,12 @@ from pathlib import Path
 
 from autopilot.io.plant_link import PlantLink
 from autopilot.io.transports import PortInUse, open_transport
-from autopilot.services import telemetry
+from autopilot.services import signing, telemetry
 from autopilot.services.base import Outgoing
 from autopilot.services.tlog import TlogWriter
 from link import hil
 from link.mavlink import new_codec, parse_datagram
-from link.sitl import add_common_options, add_link_options, ports
+from link.sitl import REBOOT_EXIT_CODE, add_common_options, add_link_options, ports
 
 PLANT_RESTARTED_EXIT = 3       # exit status when the plant restarted under the autopilot
 HOUSEKEEPING_S = 0.05
@@ -40,6 +40,9 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     p.add_argument("--status", action="store_true", help="print a STATUS line every wall second (minirotor sitl reads it)")
     p.add_argument("--allow-unsigned", action="store_true", help="accept unsigned MAVLink even when a signing key is set")
     p.add_argument("--signing-key", default=None, help="file with a 32-byte MAVLink 2 signing key (hex or raw)")
+    p.add_argument("--inherit-fd", action="append", default=[], metavar="LINK=FD",
+                   help="use this inherited, bound socket for a default link (gcs, api, tcp): minirotor sitl keeps "
+                        "them open across a reboot")
     return p
 
 
@@ -68,8 +71,9 @@ class Autopilot:
         self.transports = []
         self.plant = PlantLink(("127.0.0.1", plant_port), self.system_id)
         try:
+            inherited = parse_inherited(args.inherit_fd)
             for link_id, url, local in urls:
-                self.transports.append(open_transport(url, link_id, local))
+                self.transports.append(open_transport(url, link_id, local, inherited.get(link_id)))
         except Exception:
             self.close_sockets()
             raise
@@ -77,7 +81,8 @@ class Autopilot:
         self.edge = VehicleEdge.in_work_dir(self.workdir, rate_hz=args.rate)
         self.vehicle = self.edge.vehicle
         self.services = GroundServices(self.edge, system_id=self.system_id, work_dir=self.workdir,
-                                       params=self.vehicle.params)
+                                       params=self.vehicle.params, allow_unsigned=args.allow_unsigned,
+                                       signing_timestamp=signing.timestamp_from_unix(time.time()))
         if args.signing_key:
             self.services.enable_signing(read_key(args.signing_key), allow_unsigned=args.allow_unsigned)
         self.services.mission.subscribe(self.edge.set_mission)
@@ -94,7 +99,7 @@ class Autopilot:
             for link in t.links():
                 self._add_link(link)
         self.running = True
-        self.exit_code = 0
+        self.exit_code = 0        # REBOOT_EXIT_CODE after PREFLIGHT_REBOOT_SHUTDOWN param1 = 1
         self.t_us = 0
         self.plant_alive = False
         self.gcs_heard_wall: float | None = None
@@ -160,6 +165,10 @@ class Autopilot:
                 self.tlog.write(wall_us_epoch(), m.get_msgbuf())
             self.send(self.services.receive(link.link_id, data, self.t_us, addr, stream=link.stream,
                                             transfer_us=wall_us(now_wall)), now_wall)
+        if self.services.commands.reboot_request is not None:     # the ACK is queued: flushed before the exit
+            self.running = False
+            self.exit_code = REBOOT_EXIT_CODE if self.services.commands.reboot_request == "reboot" else 0
+            print(f"autopilot: {self.services.commands.reboot_request} requested", flush=True)
         hb = self.services.gcs_last_heartbeat_us()
         if hb != self._gcs_hb_us:          # only a ground station's HEARTBEAT proves it is alive
             self._gcs_hb_us, self.gcs_heard_wall = hb, now_wall
@@ -257,6 +266,7 @@ class Autopilot:
                 last_house = now
                 self.housekeeping(now)
                 self.flush()
+        self.flush()
         return self.exit_code
 
     def close_sockets(self) -> None:
@@ -285,6 +295,18 @@ def next_log_path(logs: Path) -> Path:
     logs.mkdir(parents=True, exist_ok=True)
     numbers = [int(p.stem) for p in logs.glob("[0-9][0-9][0-9][0-9].tlog")]
     return logs / f"{max(numbers, default=0) + 1:04d}.tlog"
+
+
+def parse_inherited(items) -> dict[str, int]:
+    """``["gcs=5", "tcp=7"]`` -> ``{"gcs": 5, "tcp": 7}``."""
+    out = {}
+    for item in items:
+        name, _, fd = item.partition("=")
+        try:
+            out[name] = int(fd)
+        except ValueError:
+            raise ValueError(f"--inherit-fd {item!r}: want LINK=FD") from None
+    return out
 
 
 def read_key(path: str) -> bytes:

@@ -442,7 +442,7 @@ class Vehicle:
     def reboot(self, shutdown: bool) -> Result:
         if self.armed:
             return DENIED, "reboot denied: armed"
-        return Outcome.UNSUPPORTED, "reboot not supported in SITL"
+        return Outcome.ACCEPTED, "shutting down" if shutdown else "rebooting"   # the process exits (process.py)
 
     def sticks(self, sticks: Sticks) -> None:
         """Stick input from any link (MANUAL_CONTROL, RC override): STABILIZED, ALTCTL, POSCTL."""

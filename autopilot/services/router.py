@@ -25,7 +25,7 @@ from pathlib import Path
 
 from link.mavlink import mavlink, new_codec, parse_datagram
 
-from . import modes, telemetry, validate
+from . import modes, signing, telemetry, validate
 from .base import ALL, INFO, WARNING, Outgoing, Peer, statustext, statustexts, targets_us
 from .commands import CommandService
 from .misc import MiscService
@@ -68,6 +68,8 @@ class GroundServices:
     named_values : which NAMED_VALUE_FLOAT names to stream (a predicate or a collection; None = all).
     mission_retry_us, mission_max_retries : vehicle-side mission transfer timeouts.
     stream_hz : default rates to change, ``{msg_id: hz}`` (0 = off).
+    allow_unsigned, signing_timestamp : for a signing key kept in ``work_dir`` (:mod:`.signing`): accept
+        unsigned input too; the signing timestamp to start from (the process's wall clock).
     """
 
     def __init__(self, port: VehiclePort, *, system_id: int = 1, component_id: int = 1,
@@ -75,7 +77,8 @@ class GroundServices:
                  parm_file: str | os.PathLike | None = None,
                  named_values: Callable[[str], bool] | Iterable[str] | None = None,
                  mission_retry_us: int = 500_000, mission_max_retries: int = 6,
-                 stream_hz: dict[int, float] | None = None):
+                 stream_hz: dict[int, float] | None = None, allow_unsigned: bool = False,
+                 signing_timestamp: int = 0):
         self.port = port
         self.system_id, self.component_id = system_id, component_id
         wd = Path(work_dir) if work_dir is not None else None
@@ -91,7 +94,8 @@ class GroundServices:
         self.commands = CommandService(port, system_id, params=params, mission=self.mission,
                                        streams=self.streams, snapshot=lambda: self.snapshot,
                                        build=self._build_requested)
-        self.misc = MiscService(port, limits=self.limits)
+        self.misc = MiscService(port, limits=self.limits, params=params, snapshot=lambda: self.snapshot,
+                                guided=lambda: self.commands.guided)
         if named_values is None or callable(named_values):
             self._nvf_filter = named_values
         else:
@@ -108,7 +112,13 @@ class GroundServices:
             for name in svc.MESSAGES:
                 self._routes[name] = svc.handle
         self._signing: tuple | None = None
-        for w in list(params.load_warnings) + list(self.mission.load_warnings):
+        self._work_dir = wd
+        key_warning = None
+        if wd is not None:                       # a key set by SETUP_SIGNING before a restart
+            key, key_warning = signing.load(wd)
+            if key is not None:
+                self.enable_signing(key, allow_unsigned=allow_unsigned, initial_timestamp=signing_timestamp)
+        for w in list(params.load_warnings) + list(self.mission.load_warnings) + [key_warning] * bool(key_warning):
             self._pending_out += [(ALL, m) for m in statustexts(w, WARNING)]   # told on the first tick
 
     # -- links -----------------------------------------------------------------------------
@@ -208,7 +218,10 @@ class GroundServices:
         if snapshot is not None:
             self.snapshot = snapshot
         s = self.snapshot
+        if self.commands.guided and modes.decode(s.custom_mode) not in modes.GUIDED_FAMILY:
+            self.commands.guided = False         # the vehicle left GUIDED by itself (failsafe, landing, ...)
         res = self.mission.tick(t_us if transfer_us is None else transfer_us)
+        res += self.misc.tick(t_us)
         for name in self._pending_params:
             res += self.param_service.changed_msgs(name)
         self._pending_params = []
@@ -326,10 +339,21 @@ class GroundServices:
             for lk in self.links.values():
                 lk.codec.signing.secret_key = None
                 lk.codec.signing.sign_outgoing = False
+            self._keep_key(None)
             return self._route([(peer, statustext("signing disabled", INFO))])
         allow = self._signing[1] if self._signing is not None else False
         self.enable_signing(key, allow_unsigned=allow, initial_timestamp=msg.initial_timestamp)
+        self._keep_key(key)
         return self._route([(peer, statustext("signing enabled", INFO))])
+
+    def _keep_key(self, key: bytes | None) -> None:
+        """Persist a SETUP_SIGNING key (or its removal) in the work directory (:mod:`.signing`)."""
+        if self._work_dir is None:
+            return
+        try:
+            signing.save(self._work_dir, key)
+        except OSError as exc:          # signing works on; only the restart would lose it
+            self._pending_out += [(ALL, m) for m in statustexts(f"signing key not saved: {exc}", WARNING)]
 
 
 __all__ = ["GroundServices", "Outgoing", "Peer", "LinkStats", "PARAM_FILE", "MISSION_FILE"]

@@ -177,9 +177,9 @@ COMMANDS: dict[int, Spec] = {
         "p3": _opt("param3 (sub mode)")}),
     C.MAV_CMD_DO_SET_STANDARD_MODE: Spec("DO_SET_STANDARD_MODE", {
         "p1": Num("param1 (standard mode)", nan=False, **ANY_U8)}),
+    # the altitude is AMSL or above home by one rule (commands.takeoff_target), which bounds it itself
     C.MAV_CMD_NAV_TAKEOFF: Spec("NAV_TAKEOFF", {
-        "p1": Num("param1 (pitch)", -90.0, 90.0), "p4": YAW_DEG, "x": _lat(), "y": _lon(), "z": ALT},
-        Place(near_home=False)),
+        "p1": Num("param1 (pitch)", -90.0, 90.0), "p4": YAW_DEG, "x": _lat(), "y": _lon(), "z": ALT}),
     C.MAV_CMD_NAV_LAND: Spec("NAV_LAND", {      # lands where it is: x/y/z are not read, only range-checked
         "p1": Num("param1 (abort alt)", -ALT_BELOW_HOME_M, hi_param="NAV_ALT_MAX"),
         "p2": _opt("param2 (land mode)", 0, 2), "p4": YAW_DEG, "x": _lat(), "y": _lon(), "z": ALT}),

@@ -128,8 +128,8 @@ class VehicleEdge:
         self.vehicle.sticks(vt.Sticks(mc.t_us, mc.roll, mc.pitch, mc.yaw, mc.throttle))
 
     def rc_override(self, rc: RcOverride) -> None:
-        """RC_CHANNELS_OVERRIDE is decoded by the services and ignored: MANUAL_CONTROL is this vehicle's
-        stick input (STABILIZED, ALTCTL, POSCTL)."""
+        """The raw override; the services turn it into sticks (:mod:`autopilot.services.sticks`) and call
+        :meth:`manual_control`, this vehicle's one stick input (STABILIZED, ALTCTL, POSCTL)."""
 
     def position_target(self, t: PositionTarget) -> None:
         self.vehicle.offboard(vt.OffboardTarget(t.t_us, t.is_global, t.frame in RELATIVE_FRAMES, t.position,

@@ -20,6 +20,11 @@ from autopilot.services.router import GroundServices
 from conftest import Net, make_defs
 
 
+def wire(m) -> float:
+    """A PARAM_VALUE's number, decoded by its type (bytewise for INT32)."""
+    return decode_wire_value(m.param_value, m.param_type)
+
+
 def _set(c, name, value, ptype=M.MAV_PARAM_TYPE_REAL32):
     c.send(M.MAVLink_param_set_message(1, 1, name.encode(), value, ptype))
 
@@ -30,7 +35,9 @@ def test_full_list_in_one_round_trip(net, gcs, defs):
     assert gcs.sent == 1
     assert len(vals) == len(defs) == 200
     assert [v.param_index for v in vals] == list(range(len(defs)))
-    assert all(v.param_count == len(defs) and v.param_type == M.MAV_PARAM_TYPE_REAL32 for v in vals)
+    assert all(v.param_count == len(defs) for v in vals)
+    assert [v.param_type for v in vals] == [M.MAV_PARAM_TYPE_INT32 if d.integer else M.MAV_PARAM_TYPE_REAL32
+                                            for d in defs]
     assert [v.param_id for v in vals] == [d.name for d in defs]
     assert vals[0].param_value == 0.0 and vals[1].param_value == f32(0.05)
 
@@ -69,7 +76,7 @@ def test_invalid_set_echoes_unchanged_value_and_statustext(net, gs, gcs, name, v
     before = gs.params[name]
     _set(gcs, name, value)
     echo = gcs.take("PARAM_VALUE")
-    assert len(echo) == 1 and echo[0].param_value == f32(before) and echo[0].param_id == name
+    assert len(echo) == 1 and wire(echo[0]) == f32(before) and echo[0].param_id == name
     st = gcs.take("STATUSTEXT")
     assert st and st[0].severity == M.MAV_SEVERITY_WARNING and name in st[0].text
     assert gs.params[name] == before
@@ -90,7 +97,8 @@ def test_float32_bound_and_bytewise_integer(net, gs, gcs):
     assert decode_wire_value(as_float, M.MAV_PARAM_TYPE_INT32) == 2.0
     _set(gcs, "EST_TYPE", as_float, M.MAV_PARAM_TYPE_INT32)
     assert gs.params["EST_TYPE"] == 2.0
-    assert gcs.take("PARAM_VALUE")[0].param_value == 2.0       # echoed as REAL32, integer-valued
+    echo = gcs.take("PARAM_VALUE")[0]                         # echoed in the same type and bits (QGC's rule)
+    assert echo.param_type == M.MAV_PARAM_TYPE_INT32 and echo.param_value == as_float
 
 
 def test_store_api_results(defs):
@@ -160,6 +168,10 @@ WRITER = textwrap.dedent("""
     from autopilot.services.mission_items import MissionItem
     s = ParamStore.in_work_dir({wd!r}, make_defs(40))
     m = MissionService({wd!r} + "/mission.json")
+    for d in s.defs[5:]:
+        s._values[d.name] = 0.0          # one complete file before the first kill (a loaded machine may
+    s.save()                             # not run the loop below within the first sleep)
+    m.replace((MissionItem(0, 16, 3, lat_deg=1.0, lon_deg=2.0, alt_m=0.0),))
     print("ready", flush=True)
     for i in itertools.count():
         v = float(i % 1000)
@@ -205,7 +217,8 @@ def test_the_real_parameter_table_lists(tmp_path, vehicle):
     vals = c.take("PARAM_VALUE")
     assert [v.param_id for v in vals] == [p.name for p in PARAMS]
     for p, v in zip(PARAMS, vals):
-        assert v.param_value == f32(p.default) and (not p.integer or v.param_value == int(v.param_value))
+        assert wire(v) == f32(p.default)
+        assert v.param_type == (M.MAV_PARAM_TYPE_INT32 if p.integer else M.MAV_PARAM_TYPE_REAL32)
 
 
 @pytest.mark.parametrize("saved", [
