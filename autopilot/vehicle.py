@@ -76,6 +76,7 @@ class Vehicle:
         self.output: ControlOutput | None = None
         self.setpoint: Setpoint = Setpoint(armed=False)
         self.truth = None
+        self.truth_t_us = 0                           # the sample the truth belongs to
         self.t_us = 0
         self.plant_alive = False
         self.texts: list[tuple[Severity, str]] = []   # for STATUSTEXT
@@ -226,7 +227,8 @@ class Vehicle:
         return self.nav.ins_ok()
 
     def on_truth(self, msg) -> None:
-        self.truth = msg
+        """The plant's SIM_STATE, sent with the sensor sample just taken (``t_us``)."""
+        self.truth, self.truth_t_us = msg, self.t_us
 
     def on_plant_link(self, alive: bool) -> None:
         if alive and not self.plant_alive and self.armed and self.guidance.in_air and self.t_us > 0:

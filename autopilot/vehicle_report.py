@@ -91,7 +91,7 @@ class Reporter:
             mission_complete=bool(g.mission_done and g.mission),
             sched_slips=sum(t["slips"] for t in sched.values()),
             sched_overruns=sum(t["overruns"] for t in sched.values()), core_faults=v.faults,
-            sim_state=v.truth)
+            sim_state=v.truth, sim_state_t_us=v.truth_t_us)
 
     def status_line(self) -> str:
         v = self.v

@@ -199,3 +199,4 @@ class VehicleSnapshot:
     mission_state: int | None = None
     # the last SIM_STATE from the plant (a pymavlink message), forwarded unchanged
     sim_state: Any = field(default=None, compare=False)
+    sim_state_t_us: int = 0                # the simulated time of that truth sample
