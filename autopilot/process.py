@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from autopilot.io.plant_link import PlantLink
+from autopilot.io.plant_link import HeldSamples, PlantLink
 from autopilot.io.transports import PortInUse, open_transport
 from autopilot.services import telemetry
 from autopilot.services.base import Outgoing
@@ -40,6 +40,7 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     p.add_argument("--status", action="store_true", help="print a STATUS line every wall second (minirotor sitl reads it)")
     p.add_argument("--allow-unsigned", action="store_true", help="accept unsigned MAVLink even when a signing key is set")
     p.add_argument("--signing-key", default=None, help="file with a 32-byte MAVLink 2 signing key (hex or raw)")
+    add_lockstep_option(p)
     return p
 
 
@@ -79,6 +80,9 @@ class Autopilot:
                                        params=self.vehicle.params)
         if args.signing_key:
             self.services.enable_signing(read_key(args.signing_key), allow_unsigned=args.allow_unsigned)
+        if getattr(args, "gcs_lockstep", False):
+            self.services.hold.until_us = 0          # held before the first sample until a script lets it run
+        self.held = HeldSamples()
         self.services.mission.subscribe(self.vehicle.set_mission)
         self.services.mission.subscribe_current(self.vehicle.set_mission_current)
         self.vehicle.set_mission(self.services.mission.items)
@@ -144,7 +148,13 @@ class Autopilot:
 
     # ---- receiving -----------------------------------------------------------------------------
 
+    def next_sample_us(self) -> int:
+        return hil.sample_time_us(int(round(self.t_us * self.args.rate / 1e6)) + 1, self.args.rate)
+
     def on_plant(self, msgs, now_wall: float) -> None:
+        hold = self.services.hold
+        if hold.active or self.held.queue:
+            msgs = self.held.gate(msgs, hold.admits)     # the script lockstep keeps later samples back
         for m in msgs:
             kind = m.get_type()
             if kind == "HIL_SENSOR":
@@ -168,6 +178,8 @@ class Autopilot:
                 self.vehicle.on_gps(hil.decode_gps(m))
             elif kind == "SIM_STATE":
                 self.vehicle.on_truth(m)
+        if hold.active:
+            self.send(self.services.hold_due(self.t_us, self.next_sample_us()), now_wall)
 
     def on_gcs(self, transport, sock, now_wall: float) -> None:
         for link, data, addr in transport.readable(sock, now_wall):
@@ -194,17 +206,20 @@ class Autopilot:
         if hasattr(transport, "accepted"):
             transport.accepted.clear()
             transport.closed.clear()
+        if self.services.hold.active or self.held.queue:
+            self.on_plant([], now_wall)               # a script moved its hold: run the samples it admits
 
     # ---- the loop ------------------------------------------------------------------------------
 
     def housekeeping(self, now_wall: float) -> None:
         self.plant.announce(now_wall)
-        alive = self.plant.last_rx_wall is not None and now_wall - self.plant.last_rx_wall < PLANT_TIMEOUT_S
+        held = self.services.hold.holding(self.next_sample_us())     # a script holds time: not a dead plant
+        alive = held or (self.plant.last_rx_wall is not None and now_wall - self.plant.last_rx_wall < PLANT_TIMEOUT_S)
         if alive != self.plant_alive:
             self.plant_alive = alive
             self.vehicle.on_plant_link(alive)
             self.flush_vehicle_events(now_wall)
-        if not alive and now_wall - self._wall_heartbeat >= 1.0:
+        if (not alive or held) and now_wall - self._wall_heartbeat >= 1.0:
             # simulated time stands still: keep the ground stations' link alive on the wall clock
             self._wall_heartbeat = now_wall
             snap = self.vehicle.snapshot()
@@ -267,6 +282,12 @@ class Autopilot:
         self.vehicle.params.save()
         self.tlog.close()
         self.close_sockets()
+
+
+def add_lockstep_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--gcs-lockstep", action="store_true",
+                   help="hold simulated time from the start until a ground-station script lets it run "
+                        "(MAV_CMD_USER_1 = run until; gcs_tools: Vehicle.lockstep(); docs/gcs_tools.md)")
 
 
 def wall_us(now_wall: float) -> int:

@@ -120,6 +120,9 @@ class Operations:
             if not confirm:
                 return
             t0 = time.monotonic()
+            if self._lockstep is not None:           # time is held: step until a HEARTBEAT shows the mode
+                self.wait_until(lambda v: v.custom_mode == mode.custom_mode, timeout_wall_s, what=f"mode {mode.name}")
+                return
             hb = self._next(sub, timeout_wall_s, lambda m: m.get_srcComponent() == self.target_component
                             and m.custom_mode == mode.custom_mode)
         if hb is None:

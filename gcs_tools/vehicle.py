@@ -85,6 +85,7 @@ class Vehicle(Operations, TelemetryView):
         self._last_hb_sim: float | None = None
         self._reader_error: BaseException | None = None
         self.params: dict[str, float] = {}
+        self._lockstep = None           # gcs_tools.lockstep.ScriptLockstep once lockstep() is called
         self._thread = threading.Thread(target=self._run, name=f"gcs-reader-{target_system}", daemon=True)
 
     @classmethod
@@ -169,6 +170,8 @@ class Vehicle(Operations, TelemetryView):
 
     def close(self) -> None:
         """Stop the reader thread (bounded join), stop recording, close the connection."""
+        if self._lockstep is not None:
+            self._lockstep.release()
         self._stop.set()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=2.0)
@@ -361,6 +364,8 @@ class Vehicle(Operations, TelemetryView):
 
         Example: ``v.wait_until(lambda v: (v.altitude_rel_m or 0) > 9, timeout_sim_s=60)``.
         """
+        if self._lockstep is not None:
+            return self._lockstep.wait_until(predicate, timeout_sim_s, timeout_wall_s, what, raise_on_timeout)
         if timeout_wall_s is None:
             timeout_wall_s = 2.0 * timeout_sim_s + 10.0
         wall0 = time.monotonic()
@@ -392,6 +397,8 @@ class Vehicle(Operations, TelemetryView):
 
     def wait_sim_s(self, duration_s: float, timeout_wall_s: float | None = None) -> float:
         """Let ``duration_s`` seconds of simulated time pass (bounded in wall time); return the sim time."""
+        if self._lockstep is not None:
+            return self._lockstep.advance(duration_s)
         if self._sim_time_s is None:     # no time-stamped message yet: the clock starts with the first
             self.wait_until(lambda v: v.sim_time_s is not None, 1.0, timeout_wall_s or 10.0,
                             what="the vehicle's first time-stamped message")
@@ -439,6 +446,21 @@ class Vehicle(Operations, TelemetryView):
         """Wait for MISSION_ITEM_REACHED for item ``seq`` (since the vehicle connected)."""
         self.wait_until(lambda v: seq in v.mission_reached_all, timeout_sim_s, timeout_wall_s,
                         what=f"mission item {seq} reached")
+
+    def lockstep(self, step_s: float = 0.1) -> "Vehicle":
+        """Hold simulated time whenever this script is not waiting (gcs_tools.lockstep); returns self.
+
+        Every wait then runs simulated time itself in ``step_s`` steps, so the
+        script acts at defined simulated times and a flight repeats bit for bit.
+        """
+        from .lockstep import ScriptLockstep
+        self._lockstep = ScriptLockstep(self, step_s)
+        return self
+
+    @property
+    def lockstep_time_s(self) -> float | None:
+        """The held simulated time (s) under :meth:`lockstep`, else None."""
+        return None if self._lockstep is None else self._lockstep.time_s
 
     # ---- recording ---------------------------------------------------------------------
     def record(self, path: str | Path) -> None:

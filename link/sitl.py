@@ -63,6 +63,8 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     p.add_argument("--wind", default="0,0,0", help="SPEED_M_S,FROM_DEG[,GUST_M_S] (default calm)")
     p.add_argument("--sensors", default="typical", choices=["ideal", "typical", "report"], help="noise profile")
     p.add_argument("--quiet", action="store_true", help="no live status line")
+    p.add_argument("--gcs-lockstep", action="store_true",
+                   help="simulated time waits for a ground-station script (gcs_tools Vehicle.lockstep())")
     return p
 
 
@@ -92,6 +94,8 @@ def child_commands(a) -> tuple[list[str], list[str]]:
         ap += ["--workdir", a.workdir]
     if a.exit_after is not None:
         ap += ["--exit-after", str(a.exit_after)]
+    if a.gcs_lockstep:
+        ap.append("--gcs-lockstep")
     return plant, ap
 
 

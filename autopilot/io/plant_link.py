@@ -9,7 +9,7 @@ reply again, so the plant's trajectory never depends on timing.
 from __future__ import annotations
 
 import socket
-from collections import OrderedDict
+from collections import OrderedDict, deque
 
 from link import hil
 from link.mavlink import mavlink, new_codec, parse_datagram
@@ -101,3 +101,37 @@ class PlantLink:
 
     def close(self) -> None:
         self.sock.close()
+
+
+class HeldSamples:
+    """Plant messages the script lockstep (services/hold.py) keeps back: in order, each sample once.
+
+    While a ground-station script holds simulated time, the plant's next
+    samples (up to its pipeline depth, re-sent every so often) wait here.
+    """
+
+    RESTART_US = 500_000
+
+    def __init__(self):
+        self.queue: deque = deque()
+        self.last_t_us = -1          # newest HIL_SENSOR queued
+
+    def gate(self, msgs, admits) -> list:
+        """Queue ``msgs`` (dropping repeats of a queued sample and what came with it); return what ``admits``."""
+        skip = False
+        for m in msgs:
+            if m.get_type() == "HIL_SENSOR":
+                t = m.time_usec
+                if t + self.RESTART_US < self.last_t_us:      # the plant started over
+                    self.queue.clear()
+                    self.last_t_us = -1
+                skip = t <= self.last_t_us
+                if not skip:
+                    self.last_t_us = t
+            if not skip:
+                self.queue.append(m)
+        out = []
+        q = self.queue
+        while q and not (q[0].get_type() == "HIL_SENSOR" and not admits(q[0].time_usec)):
+            out.append(q.popleft())
+        return out

@@ -102,8 +102,9 @@ class CommandService:
 
     def __init__(self, port: VehiclePort, system_id: int, params=None, mission=None, streams=None,
                  snapshot: Callable[[], VehicleSnapshot] | None = None,
-                 build: Callable[[int, float, VehicleSnapshot], list | None] | None = None):
+                 build: Callable[[int, float, VehicleSnapshot], list | None] | None = None, hold=None):
         self.port = port
+        self.hold = hold
         self.system_id = system_id
         self.params = params
         self.mission = mission
@@ -133,6 +134,8 @@ class CommandService:
             C.MAV_CMD_GET_MESSAGE_INTERVAL: self._get_interval,
             C.MAV_CMD_GET_HOME_POSITION: self._get_home,
         }
+        if hold is not None:                    # the script lockstep (services/hold.py)
+            self._handlers[C.MAV_CMD_USER_1] = lambda c, p, t: (self.hold.command(c.r5, p), [])
 
     @property
     def supported(self) -> frozenset[int]:
@@ -152,7 +155,8 @@ class CommandService:
             result, extra = handler(cmd, peer, t_us)
         except Exception as exc:  # a vehicle bug is a FAILED ack, never a silent drop
             result, extra = (FAILED, f"{type(exc).__name__}: {exc}"), []
-        if result == IN_PROGRESS or (isinstance(result, tuple) and result and result[0] == IN_PROGRESS):
+        if (result == IN_PROGRESS or (isinstance(result, tuple) and result and result[0] == IN_PROGRESS)) \
+                and cmd.command != C.MAV_CMD_USER_1:    # the hold sends its own final ACK
             self.in_progress[cmd.command] = peer
         return self._ack(peer, cmd.command, result, extra)
 

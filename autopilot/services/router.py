@@ -28,6 +28,7 @@ from link.mavlink import mavlink, new_codec, parse_datagram
 from . import modes, telemetry
 from .base import ALL, INFO, WARNING, Outgoing, Peer, statustext, statustexts, targets_us
 from .commands import CommandService
+from .hold import SimHold
 from .misc import MiscService
 from .mission import STATE_ACTIVE, MissionService, MISSION_FILE
 from .params import PARAM_FILE, ParamService, ParamStore
@@ -87,9 +88,10 @@ class GroundServices:
                                       retry_us=mission_retry_us, max_retries=mission_max_retries)
         self.streams = telemetry.StreamScheduler(stream_hz)
         self.snapshot = VehicleSnapshot()
+        self.hold = SimHold()          # the script lockstep: the I/O edge consults it per sample
         self.commands = CommandService(port, system_id, params=params, mission=self.mission,
                                        streams=self.streams, snapshot=lambda: self.snapshot,
-                                       build=self._build_requested)
+                                       build=self._build_requested, hold=self.hold)
         self.misc = MiscService(port)
         if named_values is None or callable(named_values):
             self._nvf_filter = named_values
@@ -279,6 +281,10 @@ class GroundServices:
     def command_complete(self, command: int, result: int, reason: str | None = None) -> list[Outgoing]:
         """The vehicle finished a command it accepted IN_PROGRESS: the final COMMAND_ACK to its sender."""
         return self._route(self.commands.complete(command, result, reason))
+
+    def hold_due(self, t_us: int, next_t_us: int) -> list[Outgoing]:
+        """The script lockstep's final COMMAND_ACK, once the samples up to its hold are processed."""
+        return self._route(self.hold.due(t_us, next_t_us))
 
     def queue(self, outgoing_pairs: list) -> None:
         """Queue ``(ALL | Peer, msg)`` pairs for the next tick (for events raised outside a call)."""
