@@ -108,13 +108,18 @@ class Vehicle(Operations, TelemetryView):
             raise NoVehicle(f"cannot open {url}: {getattr(e, 'strerror', None) or e}") from None
         except Exception as e:  # pymavlink raises bare Exceptions for bad URLs
             raise NoVehicle(f"cannot open {url}: {e}") from None
+        return cls.over(conn, url=url, target_system=target_system, tlog=tlog)
+
+    @classmethod
+    def over(cls, conn, *, url: str = "memory", target_system: int | None = None,
+             tlog: str | Path | None = None) -> "Vehicle":
+        """A ground station on an open pymavlink connection (e.g. link.inprocess.MemoryConnection)."""
         try:
             conn.mav.robust_parsing = True
         except AttributeError:
             pass
         v = cls(conn, target_system or 0)
-        v._want_system = target_system
-        v.url = url
+        v._want_system, v.url = target_system, url
         if tlog is not None:
             v.record(tlog)
         v._thread.start()
@@ -448,19 +453,15 @@ class Vehicle(Operations, TelemetryView):
                         what=f"mission item {seq} reached")
 
     def lockstep(self, step_s: float = 0.1) -> "Vehicle":
-        """Hold simulated time whenever this script is not waiting (gcs_tools.lockstep); returns self.
-
-        Every wait then runs simulated time itself in ``step_s`` steps, so the
-        script acts at defined simulated times and a flight repeats bit for bit.
-        """
+        """Hold simulated time while the script decides; every wait then runs it in ``step_s`` steps
+        (gcs_tools.lockstep), so a flight repeats bit for bit.  Returns self."""
         from .lockstep import ScriptLockstep
         self._lockstep = ScriptLockstep(self, step_s)
         return self
 
     @property
     def lockstep_time_s(self) -> float | None:
-        """The held simulated time (s) under :meth:`lockstep`, else None."""
-        return None if self._lockstep is None else self._lockstep.time_s
+        return None if self._lockstep is None else self._lockstep.time_s   # the held time under lockstep()
 
     # ---- recording ---------------------------------------------------------------------
     def record(self, path: str | Path) -> None:
