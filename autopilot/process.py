@@ -219,7 +219,10 @@ class Autopilot:
             self.plant_alive = alive
             self.vehicle.on_plant_link(alive)
             self.flush_vehicle_events(now_wall)
-        if (not alive or held) and now_wall - self._wall_heartbeat >= 1.0:
+        if held and now_wall - self._wall_heartbeat >= 1.0:
+            self._wall_heartbeat = now_wall
+            self.send(self.services.held_heartbeat(), now_wall)
+        elif not alive and now_wall - self._wall_heartbeat >= 1.0:
             # simulated time stands still: keep the ground stations' link alive on the wall clock
             self._wall_heartbeat = now_wall
             snap = self.vehicle.snapshot()

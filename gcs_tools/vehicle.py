@@ -175,12 +175,12 @@ class Vehicle(Operations, TelemetryView):
 
     def close(self) -> None:
         """Stop the reader thread (bounded join), stop recording, close the connection."""
-        if self._lockstep is not None:
-            self._lockstep.release()
         self._stop.set()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=2.0)
         self.stop_recording()
+        if self._lockstep is not None:          # after the tlog closed: the record ends at the last hold
+            self._lockstep.release()
         try:
             self._conn.close()
         except Exception:

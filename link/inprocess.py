@@ -195,14 +195,10 @@ def _autopilot_class():
                 self.on_plant([], now_wall)
 
         def housekeeping(self, now_wall: float) -> None:
-            from autopilot.services import telemetry
-            from autopilot.services.base import Outgoing
             self.check_gcs(now_wall)
             if self.services.hold.holding(self.next_sample_us()) and now_wall - self._wall_heartbeat >= 1.0:
                 self._wall_heartbeat = now_wall         # held: keep the ground station's link alive, as the process does
-                snap = self.vehicle.snapshot()
-                self.send([Outgoing(link_id, build(snap)) for link_id in self.links
-                           for build in (telemetry.heartbeat, telemetry.sys_status)], now_wall)
+                self.send(self.services.held_heartbeat(), now_wall)
 
         def close(self) -> None:
             self.vehicle.params.save()

@@ -36,6 +36,7 @@ from .vehicle_port import VehiclePort, VehicleSnapshot
 
 log = logging.getLogger(__name__)
 
+HELD_BEAT = (mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_SYS_STATUS)
 NVF_RATE_PARAM = "TLM_NVF_HZ"      # NAMED_VALUE_FLOAT default rate, if the table has it
 
 
@@ -101,6 +102,7 @@ class GroundServices:
         self.links: dict[Hashable, _Link] = {}
         self._pending_params: list[str] = []
         self._pending_out: list[tuple] = []
+        self._last_beat: dict[int, list] = {}
         params.subscribe(self._param_changed)
         if NVF_RATE_PARAM in params:
             self.streams.set_default(mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT, params[NVF_RATE_PARAM])
@@ -222,7 +224,20 @@ class GroundServices:
                 if msg_id not in cache:
                     cache[msg_id] = self._build_stream(msg_id, s)
                 out += [Outgoing(link_id, m) for m in cache[msg_id]]
+        for msg_id in HELD_BEAT:
+            if msg_id in cache:
+                self._last_beat[msg_id] = cache[msg_id]
         return out
+
+    def held_heartbeat(self) -> list[Outgoing]:
+        """While a script holds time: the last streamed HEARTBEAT and SYS_STATUS again, unchanged.
+
+        They keep a ground station's link alive and show nothing new, so what a
+        script sees never depends on when in wall time they happen to arrive.
+        """
+        empty = VehicleSnapshot()
+        msgs = [m for mid in HELD_BEAT for m in (self._last_beat.get(mid) or self._build_stream(mid, empty))]
+        return [Outgoing(link_id, m) for link_id in self.links for m in msgs]
 
     def _build_stream(self, msg_id: int, s: VehicleSnapshot) -> list:
         if msg_id == mavlink.MAVLINK_MSG_ID_MISSION_CURRENT:
