@@ -117,7 +117,8 @@ def load(path: str | Path) -> Spec:
     return parse(text, base=p.parent)
 
 
-def parse(text: str, base: Path = Path(".")) -> Spec:
+def parse(text: str, base: Path = Path("."), script_file: Path | None = None) -> Spec:
+    """Check a spec; ``script_file`` replaces the script's path (a replay uses the campaign folder's copy)."""
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -139,7 +140,7 @@ def parse(text: str, base: Path = Path(".")) -> Spec:
     if script is not None:
         if not isinstance(script, str):
             raise SpecError("campaign.script: want a file name")
-        script = (base / script).resolve()
+        script = Path(script_file).resolve() if script_file is not None else (base / script).resolve()
         if not script.is_file():
             raise SpecError(f"campaign.script: no such file {script}")
     runs = _int(c.get("runs"), "campaign.runs", 1)
