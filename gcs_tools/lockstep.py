@@ -17,7 +17,7 @@ import time
 
 from link.mavlink import mavlink
 
-from .errors import Timeout
+from .errors import NoVehicle, Timeout
 
 MAV_CMD_SIM_RUN_UNTIL = mavlink.MAV_CMD_USER_1
 RELEASE_MS = 2**31 - 1
@@ -60,13 +60,26 @@ class ScriptLockstep:
                     if ack.result not in (mavlink.MAV_RESULT_IN_PROGRESS, mavlink.MAV_RESULT_ACCEPTED):
                         raise Timeout(f"the vehicle refused to run until {target_ms} ms (result {ack.result}); "
                                       "is it an autopilot with the script lockstep?")
-                    ack = v._next(sub, max(0.0, deadline - time.monotonic()), ours)
+                    ack = self._next_alive(sub, deadline, ours)
                 if ack is None:
                     raise Timeout(f"simulated time did not reach {target_ms / 1000:.3f} s within {wall_bound:.0f} s "
                                   "wall", statustext=v._recent_text())
                 self.t_ms = int(ack.result_param2)
                 return self.t_ms
         raise Timeout(f"no answer to run-until {target_ms} ms after {RETRIES} attempts")
+
+    def _next_alive(self, sub, deadline: float, match):
+        """The next matching message before ``deadline``; :class:`NoVehicle` as soon as the simulator is gone."""
+        sim = getattr(self.v, "processes", None)
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            m = self.v._next(sub, min(left, 0.5), match)
+            if m is not None:
+                return m
+            if sim is not None and not sim.alive():
+                raise NoVehicle("the simulator stopped while the script waited for simulated time")
 
     def _message(self, target_ms: int):
         v = self.v

@@ -5,7 +5,10 @@ With no scheduler address an embedded ``dask.distributed.LocalCluster`` of
 same code runs on that cluster.  Results are taken with ``as_completed`` and
 appended to ``runs.csv`` as they finish, so Ctrl-C loses no finished run and
 ``--resume`` skips them.  A task whose worker dies is retried once by the
-scheduler (``allowed_failures = 1``) and then recorded as ``error``.
+driver once and then recorded as ``error``: the scheduler is told to give up at
+the first death (``allowed_failures = 0``), and the driver resubmits, counting
+only deaths of an attempt that had started (``runs/NNNN/attempt``), so a task
+that merely waited on a dying worker is not blamed.
 """
 from __future__ import annotations
 
@@ -24,7 +27,10 @@ from . import spec as spec_mod
 from . import table
 from .runner import REPORT_METRICS, run_one
 
-ALLOWED_FAILURES = 1
+RESOURCE = "flight"           # one flight per worker at a time: nothing waits behind a run on its worker
+ALLOWED_FAILURES = 0          # the scheduler's; the driver retries a killed run once itself
+RETRIES_AFTER_DEATH = 1
+MAX_ATTEMPTS = 6              # deaths of tasks that had not started yet do not count, up to this bound
 
 
 class CampaignError(RuntimeError):
@@ -43,6 +49,7 @@ def error_row(job: dict, text: str) -> dict:
 
 
 def _allow_failures(dask_scheduler=None, n: int = ALLOWED_FAILURES) -> None:
+    """On the scheduler: a task whose worker dies fails at once (KilledWorker); the driver decides."""
     dask_scheduler.allowed_failures = n
 
 
@@ -58,7 +65,8 @@ def connect(workers: int | None, scheduler: str | None):
         with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
                               "distributed.worker.daemon": False}):
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                                   dashboard_address="127.0.0.1:0" if dashboard else None, host="127.0.0.1",
+                                   resources={RESOURCE: 1},
+                                   dashboard_address="127.0.0.1:0", host="127.0.0.1",
                                    silence_logs=logging.ERROR)
         client = Client(cluster)
     client.run_on_scheduler(_allow_failures)
@@ -108,27 +116,43 @@ def run(spec_path, out, workers: int | None = None, scheduler: str | None = None
         client, cluster = connect(workers, scheduler)
         futures = {}
         try:
-            nworkers = len(client.scheduler_info().get("workers", {}))
+            winfo = client.scheduler_info().get("workers", {})
+            nworkers = len(winfo)
+            slots = {RESOURCE: 1} if winfo and all(RESOURCE in w.get("resources", {}) for w in winfo.values()) else None
             link = client.dashboard_link if importlib.util.find_spec("bokeh") is not None else None
             log(f"campaign: scheduler {client.scheduler.address}, {nworkers} workers; dashboard "
                 + (link if link else "off (bokeh is not installed: pip install bokeh to get it)"))
             token = uuid.uuid4().hex[:8]
-            for j in todo:
-                futures[client.submit(run_one, j, key=f"minirotor-run-{j['run_id']:05d}-{token}", pure=False)] = j
+
+            def submit(j):
+                f = client.submit(run_one, j, key=f"minirotor-run-{j['run_id']:05d}-{token}-{j['attempt']}", pure=False,
+                                  resources=slots)
+                futures[f] = j
+                return f
+            deaths: Counter = Counter()
+            batch = [submit({**j, "attempt": 0}) for j in todo]
             bar = tqdm(total=len(todo), unit="run", disable=not progress, file=sys.stderr, smoothing=0.1)
-            for fut in as_completed(futures):
-                j = futures[fut]
+            while batch:
+              again = []
+              for fut in as_completed(batch):
+                j = futures.pop(fut)
                 try:
                     row = fut.result()
-                except Exception as e:          # KilledWorker after the retry, or a task that could not run
+                except Exception as e:          # the worker died, or the task could not run at all
                     name = type(e).__name__
-                    text = ("the worker flying it died twice (KilledWorker)" if name == "KilledWorker"
-                            else f"{name}: {e}".splitlines()[0])
+                    if name == "KilledWorker":
+                        deaths[j["run_id"]] += _started(out, j)
+                        if deaths[j["run_id"]] <= RETRIES_AFTER_DEATH and j["attempt"] + 1 < MAX_ATTEMPTS:
+                            again.append(submit({**j, "attempt": j["attempt"] + 1}))
+                            continue
+                    text = (f"the worker flying it died {deaths[j['run_id']]} times (KilledWorker)"
+                            if name == "KilledWorker" else f"{name}: {e}".splitlines()[0])
                     row = error_row(j, text)
                 rows.append(row)
                 counts[row["status"]] += 1
                 bar.set_postfix({k: counts[k] for k in ("ok", "failed", "error") if counts[k]}, refresh=False)
                 bar.update(1)
+              batch = again
             bar.close()
         except KeyboardInterrupt:
             for f in futures:
@@ -147,6 +171,14 @@ def run(spec_path, out, workers: int | None = None, scheduler: str | None = None
     log(f"campaign: done in {time.monotonic() - wall0:.1f} s wall: "
         + ", ".join(f"{counts[k]} {k}" for k in ("ok", "failed", "error") if counts[k]) + f"; {paths[0]}")
     return 0
+
+
+def _started(out: Path, job: dict) -> bool:
+    """Had this attempt of the run begun flying (its folder says so), rather than waited on the dead worker?"""
+    try:
+        return int((out / "runs" / f"{job['run_id']:04d}" / "attempt").read_text()) == job["attempt"]
+    except (OSError, ValueError):
+        return False
 
 
 def replay(out, run_id: int, mode: str | None = None, log=print) -> int:

@@ -98,6 +98,7 @@ def run_one(job: dict) -> dict:
     if run_dir.exists():
         shutil.rmtree(run_dir)                     # a retried or resumed run starts clean
     run_dir.mkdir(parents=True)
+    (run_dir / "attempt").write_text(str(job.get("attempt", 0)))     # the driver tells a death from a wait
     tlog = run_dir / "flight.tlog"
     row = {"run_id": job["run_id"], "seed": job["seed"], **job["values"], "status": "ok", "error": ""}
     metrics: dict = {}
