@@ -1,0 +1,68 @@
+"""The script lockstep: a scripted flight flown twice gives identical truth, also under CPU load."""
+import hashlib
+import subprocess
+import sys
+from types import SimpleNamespace
+
+from autopilot.io.plant_link import HeldSamples
+from autopilot.services.base import Peer
+from autopilot.services.hold import SimHold
+from gcs_tools.testing import end_processes, sitl
+from link.mavlink import mavlink
+
+
+def _flight(load: bool):
+    """Pre-arm, arm, take off, 3 s of climb; return the SIM_STATE sequence's hash and the barrier times."""
+    burners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)] if load else []
+    truth, times = hashlib.sha256(), []
+    try:
+        with sitl(speedup=0, seed=4, sensors="report", extra_args=["--gcs-lockstep"]) as v:
+            v.lockstep(0.1)
+            v.set_message_interval(mavlink.MAVLINK_MSG_ID_SIM_STATE, 30)
+            v.wait_armable(60)
+            times.append(v.lockstep_time_s)
+            v.arm()
+            v.takeoff(4.0)
+            times.append(v.wait_sim_s(3.0))
+            with v._cond:
+                n_truth = v.message_counts.get("SIM_STATE", 0)
+            truth.update(repr((v.truth, v.altitude_rel_m, v.attitude, n_truth)).encode())
+            held = v.sim_time_s
+            v.wait_for_update(0.5)                 # half a wall second held: no simulated time passes
+            assert v.sim_time_s == held
+    finally:
+        end_processes(burners)
+    return truth.hexdigest(), times
+
+
+def test_scripted_flight_twice_is_identical_even_under_load():
+    a = _flight(load=False)
+    b = _flight(load=True)
+    assert a == b
+    assert a[1][1] == a[1][0] + 3.0 or abs(a[1][1] - a[1][0] - 3.0) < 1e-9
+
+
+def test_hold_admits_samples_up_to_its_time_then_acks_once():
+    h = SimHold(held=True)
+    assert not h.admits(8333) and h.holding(8333)
+    peer = Peer("gcs", 255, 190)
+    assert h.command(100.0, peer) == mavlink.MAV_RESULT_IN_PROGRESS
+    assert h.admits(100_000) and not h.admits(108_333)
+    assert h.due(91_667, 100_000) == []            # sample 12 (100 000 us) still to come
+    (dest, ack), = h.due(100_000, 108_333)
+    assert dest == peer and ack.result == mavlink.MAV_RESULT_ACCEPTED and ack.result_param2 == 100
+    assert h.due(100_000, 108_333) == []           # once
+    assert h.command(float(2**31 - 1), peer) == mavlink.MAV_RESULT_ACCEPTED and h.admits(10**12)
+
+
+def test_held_samples_keep_order_and_drop_the_plants_resends():
+    def sensor(t):
+        return SimpleNamespace(get_type=lambda: "HIL_SENSOR", time_usec=t)
+    gps = SimpleNamespace(get_type=lambda: "HIL_GPS")
+    q = HeldSamples()
+    admit = lambda t: t <= 2                       # noqa: E731
+    out = q.gate([sensor(1), gps, sensor(2), sensor(3), gps, sensor(4)], admit)
+    assert [m.get_type() for m in out] == ["HIL_SENSOR", "HIL_GPS", "HIL_SENSOR"]
+    assert q.gate([sensor(3), gps, sensor(4)], admit) == []       # re-sent while held: dropped
+    out = q.gate([], lambda t: True)
+    assert [getattr(m, "time_usec", "gps") for m in out] == [3, "gps", 4]
