@@ -17,7 +17,9 @@ import json
 import logging
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
 import uuid
 from collections import Counter
@@ -102,8 +104,6 @@ def prepare(spec_path: str | Path, out: Path, mode: str, resume: bool) -> tuple[
 def run(spec_path, out, workers: int | None = None, scheduler: str | None = None, mode: str = "inprocess",
         resume: bool = False, log=print, progress: bool = True) -> int:
     """``minirotor campaign run``: returns the exit code (0 done, 130 interrupted)."""
-    from distributed import as_completed
-    from tqdm import tqdm
     out = Path(out)
     spec, todo = prepare(spec_path, out, mode, resume)
     metric_names = list(REPORT_METRICS) if spec.mission == "report-flight" else None
@@ -112,6 +112,21 @@ def run(spec_path, out, workers: int | None = None, scheduler: str | None = None
         f"{len(todo)} to fly in {todo[0]['mode'] if todo else mode} mode -> {out}")
     counts: Counter = Counter()
     wall0 = time.monotonic()
+    old_term = signal.signal(signal.SIGTERM, _interrupt) if threading.current_thread() is threading.main_thread() else None
+    try:
+        return _run(spec_path, out, spec, todo, rows, counts, wall0, workers, scheduler, log, progress)
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
+
+
+def _interrupt(*_):
+    raise KeyboardInterrupt          # SIGTERM ends a campaign like Ctrl-C: the finished rows stay
+
+
+def _run(spec_path, out, spec, todo, rows, counts, wall0, workers, scheduler, log, progress) -> int:
+    from distributed import as_completed
+    from tqdm import tqdm
     if todo:
         client, cluster = connect(workers, scheduler)
         futures = {}

@@ -92,6 +92,7 @@ def test_resume_skips_finished_rows(tmp_path):
         driver.prepare(spec, out, "inprocess", resume=False)
 
 
+@pytest.mark.timeout(900)          # three worker restarts: seconds on a quiet machine, minutes on a crowded one
 def test_worker_killed_mid_run_is_retried_once_then_an_error(tmp_path):
     spec = _spec(tmp_path, script="kill_worker.py", runs=2)
     out = tmp_path / "killed"

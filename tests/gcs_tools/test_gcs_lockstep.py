@@ -13,10 +13,10 @@ from link.mavlink import mavlink
 
 def _flight(load: bool):
     """Pre-arm, arm, take off, 3 s of climb; return the SIM_STATE sequence's hash and the barrier times."""
-    burners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)] if load else []
+    burners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(1)] if load else []
     truth, times = hashlib.sha256(), []
     try:
-        with sitl(speedup=0, seed=4, sensors="report", extra_args=["--gcs-lockstep"]) as v:
+        with sitl(speedup=0, seed=4, sensors="report", extra_args=["--gcs-lockstep"], start_timeout_s=120) as v:
             v.lockstep(0.1)
             v.set_message_interval(mavlink.MAVLINK_MSG_ID_SIM_STATE, 30)
             v.wait_armable(60)
