@@ -23,6 +23,7 @@ def _flight(load: bool):
             times.append(v.lockstep_time_s)
             v.arm()
             v.takeoff(4.0)
+            times.append(v.lockstep_time_s)
             times.append(v.wait_sim_s(3.0))
             with v._cond:
                 n_truth = v.message_counts.get("SIM_STATE", 0)
@@ -39,7 +40,8 @@ def test_scripted_flight_twice_is_identical_even_under_load():
     a = _flight(load=False)
     b = _flight(load=True)
     assert a == b
-    assert a[1][1] == a[1][0] + 3.0 or abs(a[1][1] - a[1][0] - 3.0) < 1e-9
+    t_armable, t_before, t_after = a[1]
+    assert abs(t_after - t_before - 3.0) < 1e-9 and t_before > t_armable > 0   # exactly 3 s, at defined times
 
 
 def test_hold_admits_samples_up_to_its_time_then_acks_once():
