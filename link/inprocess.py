@@ -41,16 +41,16 @@ def build_plant(plant_argv: list[str]):
 
 
 def build_flight_core(args, workdir: Path):
-    """Vehicle + ground services wired as ``autopilot.process.Autopilot`` wires them (the one place to merge)."""
+    """Edge + vehicle + ground services wired as ``autopilot.process.Autopilot`` wires them (the one place
+    to merge).  Returns (edge, vehicle, services)."""
     from autopilot.services.router import GroundServices
-    from autopilot.vehicle import Vehicle
-    system_id = 1 + args.instance
-    vehicle = Vehicle(rate_hz=args.rate, workdir=workdir)
-    services = GroundServices(vehicle, system_id=system_id, work_dir=workdir, params=vehicle.params)
-    services.mission.subscribe(vehicle.set_mission)
-    services.mission.subscribe_current(vehicle.set_mission_current)
-    vehicle.set_mission(services.mission.items)
-    return vehicle, services
+    from autopilot.services.vehicle_edge import VehicleEdge
+    edge = VehicleEdge.in_work_dir(workdir, rate_hz=args.rate)
+    services = GroundServices(edge, system_id=1 + args.instance, work_dir=workdir, params=edge.vehicle.params)
+    services.mission.subscribe(edge.set_mission)
+    services.mission.subscribe_current(edge.set_mission_current)
+    edge.set_mission(services.mission.items)
+    return edge, edge.vehicle, services
 
 
 class MemoryConnection(mavutil.mavfile):
@@ -108,6 +108,7 @@ class _MemoryPlantLink:
         self.server = server
         self.codec = new_codec(system_id, 1)
         self.last_t_us = -1
+        self.restarted = None                 # an in-memory plant never starts over
         self.duplicates = self.rx_bad = 0
         self._pending: list[bytes] = []
 
@@ -120,9 +121,6 @@ class _MemoryPlantLink:
         if self._pending:
             self.server.on_datagram(b"".join(self._pending))
             self._pending.clear()
-
-    def restart(self) -> None:
-        self.last_t_us = -1
 
 
 class _MemoryGcsLink:
@@ -152,7 +150,7 @@ def _autopilot_class():
 
         def __init__(self, args, workdir: Path, server, conn: MemoryConnection):
             from autopilot.io.plant_link import HeldSamples
-            from autopilot.process import MAX_STREAM_HZ, next_log_path
+            from autopilot.process import next_log_path
             from autopilot.services.tlog import TlogWriter
             self.args = args
             self.system_id = 1 + args.instance
@@ -160,7 +158,7 @@ def _autopilot_class():
             self.workdir.mkdir(parents=True, exist_ok=True)
             self.transports = []
             self.plant = _MemoryPlantLink(server, self.system_id)
-            self.vehicle, self.services = build_flight_core(args, workdir)
+            self.edge, self.vehicle, self.services = build_flight_core(args, workdir)
             if args.gcs_lockstep:
                 self.services.hold.until_us = 0
             self.held = HeldSamples()
@@ -169,9 +167,8 @@ def _autopilot_class():
             self.tlog = TlogWriter(next_log_path(self.workdir / "logs"))
             self.log_codec = new_codec(self.system_id, 1)
             self.running = True
+            self.exit_code = 0
             self.t_us = 0
-            self.next_tick_us = 0
-            self.tick_us = max(1, int(1e6 / min(args.rate, MAX_STREAM_HZ)))
             self.plant_alive = True
             self.gcs_heard_wall = None
             self._gcs_hb_us = None
