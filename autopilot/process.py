@@ -18,7 +18,7 @@ import sys
 import time
 from pathlib import Path
 
-from autopilot.io.plant_link import PlantLink
+from autopilot.io.plant_link import HeldSamples, PlantLink
 from autopilot.io.transports import PortInUse, open_transport
 from autopilot.services import signing, telemetry
 from autopilot.services.base import Outgoing
@@ -43,6 +43,7 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     p.add_argument("--inherit-fd", action="append", default=[], metavar="LINK=FD",
                    help="use this inherited, bound socket for a default link (gcs, api, tcp): minirotor sitl keeps "
                         "them open across a reboot")
+    add_lockstep_option(p)
     return p
 
 
@@ -85,6 +86,9 @@ class Autopilot:
                                        signing_timestamp=signing.timestamp_from_unix(time.time()))
         if args.signing_key:
             self.services.enable_signing(read_key(args.signing_key), allow_unsigned=args.allow_unsigned)
+        if getattr(args, "gcs_lockstep", False):
+            self.services.hold.until_us = 0          # held before the first sample until a script lets it run
+        self.held = HeldSamples()
         self.services.mission.subscribe(self.edge.set_mission)
         self.services.mission.subscribe_current(self.edge.set_mission_current)
         self.edge.set_mission(self.services.mission.items)
@@ -138,7 +142,13 @@ class Autopilot:
 
     # ---- receiving -----------------------------------------------------------------------------
 
+    def next_sample_us(self) -> int:
+        return hil.sample_time_us(int(round(self.t_us * self.args.rate / 1e6)) + 1, self.args.rate)
+
     def on_plant(self, msgs, now_wall: float) -> None:
+        hold = self.services.hold
+        if hold.active or self.held.queue:
+            msgs = self.held.gate(msgs, hold.admits)     # the script lockstep keeps later samples back
         for m in msgs:
             kind = m.get_type()
             if kind == "HIL_SENSOR":
@@ -158,6 +168,8 @@ class Autopilot:
                 self.vehicle.on_gps(hil.decode_gps(m))
             elif kind == "SIM_STATE":
                 self.vehicle.on_truth(m)
+        if hold.active:
+            self.send(self.services.hold_due(self.t_us, self.next_sample_us()), now_wall)
 
     def on_gcs(self, transport, sock, now_wall: float) -> None:
         for link, data, addr in transport.readable(sock, now_wall):
@@ -188,6 +200,8 @@ class Autopilot:
         if hasattr(transport, "accepted"):
             transport.accepted.clear()
             transport.closed.clear()
+        if self.services.hold.active or self.held.queue:
+            self.on_plant([], now_wall)               # a script moved its hold: run the samples it admits
 
     # ---- the loop ------------------------------------------------------------------------------
 
@@ -205,13 +219,17 @@ class Autopilot:
 
     def housekeeping(self, now_wall: float) -> None:
         self.plant.announce(now_wall)
-        alive = (self.plant.last_rx_wall is not None
-                 and now_wall - self.plant.last_rx_wall < self.vehicle.p["FS_PLANT_TO"])
+        held = self.services.hold.holding(self.next_sample_us())     # a script holds time: not a dead plant
+        alive = held or (self.plant.last_rx_wall is not None
+                         and now_wall - self.plant.last_rx_wall < self.vehicle.p["FS_PLANT_TO"])
         if alive != self.plant_alive:
             self.plant_alive = alive
             self.vehicle.on_plant_link(alive)
             self.flush_vehicle_events(now_wall)
-        if not alive and now_wall - self._wall_heartbeat >= 1.0:
+        if held and now_wall - self._wall_heartbeat >= 1.0:
+            self._wall_heartbeat = now_wall
+            self.send(self.services.held_heartbeat(), now_wall)
+        elif not alive and now_wall - self._wall_heartbeat >= 1.0:
             # simulated time stands still: keep the ground stations' link alive on the wall clock
             self._wall_heartbeat = now_wall
             snap = self.edge.snapshot()
@@ -278,6 +296,12 @@ class Autopilot:
         self.vehicle.params.save()
         self.tlog.close()
         self.close_sockets()
+
+
+def add_lockstep_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--gcs-lockstep", action="store_true",
+                   help="hold simulated time from the start until a ground-station script lets it run "
+                        "(MAV_CMD_USER_1 = run until; gcs_tools: Vehicle.lockstep(); docs/gcs_tools.md)")
 
 
 def wall_us(now_wall: float) -> int:

@@ -85,6 +85,7 @@ class Vehicle(Operations, TelemetryView):
         self._last_hb_sim: float | None = None
         self._reader_error: BaseException | None = None
         self.params: dict[str, float] = {}
+        self._lockstep = None           # gcs_tools.lockstep.ScriptLockstep once lockstep() is called
         self._thread = threading.Thread(target=self._run, name=f"gcs-reader-{target_system}", daemon=True)
 
     @classmethod
@@ -106,13 +107,18 @@ class Vehicle(Operations, TelemetryView):
             raise NoVehicle(f"cannot open {url}: {getattr(e, 'strerror', None) or e}") from None
         except Exception as e:  # pymavlink raises bare Exceptions for bad URLs
             raise NoVehicle(f"cannot open {url}: {e}") from None
+        return cls.over(conn, url=url, target_system=target_system, tlog=tlog)
+
+    @classmethod
+    def over(cls, conn, *, url: str = "memory", target_system: int | None = None,
+             tlog: str | Path | None = None) -> "Vehicle":
+        """A ground station on an open pymavlink connection (e.g. link.inprocess.MemoryConnection)."""
         try:
             conn.mav.robust_parsing = True
         except AttributeError:
             pass
         v = cls(conn, target_system or 0)
-        v._want_system = target_system
-        v.url = url
+        v._want_system, v.url = target_system, url
         if tlog is not None:
             v.record(tlog)
         v._thread.start()
@@ -172,6 +178,8 @@ class Vehicle(Operations, TelemetryView):
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=2.0)
         self.stop_recording()
+        if self._lockstep is not None:          # after the tlog closed: the record ends at the last hold
+            self._lockstep.release()
         try:
             self._conn.close()
         except Exception:
@@ -360,6 +368,8 @@ class Vehicle(Operations, TelemetryView):
 
         Example: ``v.wait_until(lambda v: (v.altitude_rel_m or 0) > 9, timeout_sim_s=60)``.
         """
+        if self._lockstep is not None:
+            return self._lockstep.wait_until(predicate, timeout_sim_s, timeout_wall_s, what, raise_on_timeout)
         if timeout_wall_s is None:
             timeout_wall_s = 2.0 * timeout_sim_s + 10.0
         wall0 = time.monotonic()
@@ -391,6 +401,8 @@ class Vehicle(Operations, TelemetryView):
 
     def wait_sim_s(self, duration_s: float, timeout_wall_s: float | None = None) -> float:
         """Let ``duration_s`` seconds of simulated time pass (bounded in wall time); return the sim time."""
+        if self._lockstep is not None:
+            return self._lockstep.advance(duration_s)
         if self._sim_time_s is None:     # no time-stamped message yet: the clock starts with the first
             self.wait_until(lambda v: v.sim_time_s is not None, 1.0, timeout_wall_s or 10.0,
                             what="the vehicle's first time-stamped message")
@@ -438,6 +450,17 @@ class Vehicle(Operations, TelemetryView):
         """Wait for MISSION_ITEM_REACHED for item ``seq`` (since the vehicle connected)."""
         self.wait_until(lambda v: seq in v.mission_reached_all, timeout_sim_s, timeout_wall_s,
                         what=f"mission item {seq} reached")
+
+    def lockstep(self, step_s: float = 0.1) -> "Vehicle":
+        """Hold simulated time while the script decides; every wait then runs it in ``step_s`` steps
+        (gcs_tools.lockstep), so a flight repeats bit for bit.  Returns self."""
+        from .lockstep import ScriptLockstep
+        self._lockstep = ScriptLockstep(self, step_s)
+        return self
+
+    @property
+    def lockstep_time_s(self) -> float | None:
+        return None if self._lockstep is None else self._lockstep.time_s   # the held time under lockstep()
 
     # ---- recording ---------------------------------------------------------------------
     def record(self, path: str | Path) -> None:

@@ -28,6 +28,7 @@ from link.mavlink import mavlink, new_codec, parse_datagram
 from . import modes, signing, telemetry, validate
 from .base import ALL, INFO, WARNING, Outgoing, Peer, statustext, statustexts, targets_us
 from .commands import CommandService
+from .hold import SimHold
 from .misc import MiscService
 from .mission import STATE_ACTIVE, MissionService, MISSION_FILE
 from .params import PARAM_FILE, ParamService, ParamStore
@@ -35,6 +36,7 @@ from .vehicle_port import VehiclePort, VehicleSnapshot
 
 log = logging.getLogger(__name__)
 
+HELD_BEAT = (mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_SYS_STATUS)
 NVF_RATE_PARAM = "TLM_NVF_HZ"      # NAMED_VALUE_FLOAT default rate, if the table has it
 
 
@@ -91,9 +93,10 @@ class GroundServices:
                                       limits=self.limits)
         self.streams = telemetry.StreamScheduler(stream_hz)
         self.snapshot = VehicleSnapshot()
+        self.hold = SimHold()          # the script lockstep: the I/O edge consults it per sample
         self.commands = CommandService(port, system_id, params=params, mission=self.mission,
                                        streams=self.streams, snapshot=lambda: self.snapshot,
-                                       build=self._build_requested)
+                                       build=self._build_requested, hold=self.hold)
         self.misc = MiscService(port, limits=self.limits, params=params, snapshot=lambda: self.snapshot,
                                 guided=lambda: self.commands.guided)
         if named_values is None or callable(named_values):
@@ -104,6 +107,7 @@ class GroundServices:
         self.links: dict[Hashable, _Link] = {}
         self._pending_params: list[str] = []
         self._pending_out: list[tuple] = []
+        self._last_beat: dict[int, list] = {}
         params.subscribe(self._param_changed)
         if NVF_RATE_PARAM in params:
             self.streams.set_default(mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT, params[NVF_RATE_PARAM])
@@ -234,7 +238,20 @@ class GroundServices:
                 if msg_id not in cache:
                     cache[msg_id] = self._build_stream(msg_id, s)
                 out += [Outgoing(link_id, m) for m in cache[msg_id]]
+        for msg_id in HELD_BEAT:
+            if msg_id in cache:
+                self._last_beat[msg_id] = cache[msg_id]
         return out
+
+    def held_heartbeat(self) -> list[Outgoing]:
+        """While a script holds time: the last streamed HEARTBEAT and SYS_STATUS again, unchanged.
+
+        They keep a ground station's link alive and show nothing new, so what a
+        script sees never depends on when in wall time they happen to arrive.
+        """
+        empty = VehicleSnapshot()
+        msgs = [m for mid in HELD_BEAT for m in (self._last_beat.get(mid) or self._build_stream(mid, empty))]
+        return [Outgoing(link_id, m) for link_id in self.links for m in msgs]
 
     def _build_stream(self, msg_id: int, s: VehicleSnapshot) -> list:
         if msg_id == mavlink.MAVLINK_MSG_ID_MISSION_CURRENT:
@@ -302,6 +319,10 @@ class GroundServices:
     def command_complete(self, command: int, result: int, reason: str | None = None) -> list[Outgoing]:
         """The vehicle finished a command it accepted IN_PROGRESS: the final COMMAND_ACK to its sender."""
         return self._route(self.commands.complete(command, result, reason))
+
+    def hold_due(self, t_us: int, next_t_us: int) -> list[Outgoing]:
+        """The script lockstep's final COMMAND_ACK, once the samples up to its hold are processed."""
+        return self._route(self.hold.due(t_us, next_t_us))
 
     def queue(self, outgoing_pairs: list) -> None:
         """Queue ``(ALL | Peer, msg)`` pairs for the next tick (for events raised outside a call)."""
