@@ -22,7 +22,6 @@ from autopilot.io.transports import PortInUse, open_transport
 from autopilot.services import telemetry
 from autopilot.services.base import Outgoing
 from autopilot.services.tlog import TlogWriter
-from link import hil
 from link.mavlink import new_codec, parse_datagram
 from link.sitl import add_common_options, add_link_options, ports
 
@@ -145,13 +144,12 @@ class Autopilot:
     # ---- receiving -----------------------------------------------------------------------------
 
     def on_plant(self, msgs, now_wall: float) -> None:
-        for m in msgs:
-            kind = m.get_type()
+        for kind, m in msgs:                      # PlantLink.receive: (kind, hil sample or message)
             if kind == "HIL_SENSOR":
-                if m.time_usec + 500_000 < self.plant.last_t_us:
+                sample = m
+                if sample.t_us + 500_000 < self.plant.last_t_us:
                     self.plant.restart()
                     self.vehicle.plant_restarted()
-                sample = hil.decode_sensor(m)
                 if self._first_sample_wall is None:
                     self._first_sample_wall, self._first_sample_us = now_wall, sample.t_us
                 self.t_us = sample.t_us
@@ -165,7 +163,7 @@ class Autopilot:
                 if self.args.exit_after is not None and self.t_us >= self.args.exit_after * 1e6:
                     self.running = False
             elif kind == "HIL_GPS":
-                self.vehicle.on_gps(hil.decode_gps(m))
+                self.vehicle.on_gps(m)
             elif kind == "SIM_STATE":
                 self.vehicle.on_truth(m)
 

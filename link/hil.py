@@ -23,6 +23,11 @@ the trajectory depends only on the seed and the commands, never on timing.
 For ``n < 1 + latency`` the initial command (disarmed, servos centred,
 throttle 0) acts.
 
+The samples are immutable NamedTuples (several are built every sample: a
+NamedTuple costs a fifth of a frozen dataclass to make).  The bytes on the
+wire come from :mod:`link.hil_codec` (the encode/decode functions here build
+pymavlink messages: the reference it is tested against).
+
 The autopilot answers a repeated sample (same ``time_usec`` as one it already
 answered) with the same reply, without running its loops again.  A new
 autopilot announces itself with a HEARTBEAT to the plant port; the plant then
@@ -31,7 +36,7 @@ sends its unanswered samples there.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from link import units
 from link.mavlink import mavlink
@@ -60,8 +65,7 @@ def sample_time_us(k: int, rate_hz: float) -> int:
     return int(round(k * 1_000_000 / rate_hz))
 
 
-@dataclass(frozen=True, slots=True)
-class SensorSample:
+class SensorSample(NamedTuple):
     """One HIL_SENSOR.  Body axes FRD; accel is specific force (level at rest: z = -9.81)."""
     t_us: int
     accel_b_m_s2: tuple[float, float, float]
@@ -74,8 +78,7 @@ class SensorSample:
     fields_updated: int
 
 
-@dataclass(frozen=True, slots=True)
-class GpsSample:
+class GpsSample(NamedTuple):
     """One HIL_GPS.  Position WGS-84, altitude AMSL, velocity NED."""
     t_us: int
     fix_type: int                  # GPS_FIX_TYPE: 0/1 none, 2 2D, 3 3D
@@ -88,8 +91,7 @@ class GpsSample:
     satellites: int
 
 
-@dataclass(frozen=True, slots=True)
-class ActuatorCommand:
+class ActuatorCommand(NamedTuple):
     """One HIL_ACTUATOR_CONTROLS.  Swash servos and tail -1..1, throttle 0..1."""
     t_us: int
     swash: tuple[float, float, float]   # ch1, ch2, ch6 (link.swashplate order)
@@ -101,8 +103,7 @@ class ActuatorCommand:
 INITIAL_COMMAND = ActuatorCommand(t_us=0, swash=(0.0, 0.0, 0.0), tail=0.0, throttle=0.0, armed=False)
 
 
-@dataclass(frozen=True, slots=True)
-class TruthState:
+class TruthState(NamedTuple):
     """One SIM_STATE (ground truth).  Quaternion scalar-last, T_IB convention."""
     quat: tuple[float, float, float, float]
     euler_rad: tuple[float, float, float]           # roll, pitch, yaw (3-2-1)
@@ -132,10 +133,16 @@ def decode_sensor(m) -> SensorSample:
         fields_updated=m.fields_updated)
 
 
-def encode_gps(g: GpsSample) -> "mavlink.MAVLink_message":
-    vn, ve, vd = g.vel_n_m_s
+def gps_speed_cog(vn: float, ve: float) -> tuple[float, int]:
+    """HIL_GPS ground speed (m/s) and course over ground (cdeg, 65535 = unknown below 0.2 m/s)."""
     speed = (vn * vn + ve * ve) ** 0.5
     cog = units.rad_to_cdeg(units.wrap_2pi(math.atan2(ve, vn))) if speed > 0.2 else 65535
+    return speed, cog
+
+
+def encode_gps(g: GpsSample) -> "mavlink.MAVLink_message":
+    vn, ve, vd = g.vel_n_m_s
+    speed, cog = gps_speed_cog(vn, ve)
     return mavlink.MAVLink_hil_gps_message(
         g.t_us, g.fix_type, units.deg_to_e7(g.lat_deg), units.deg_to_e7(g.lon_deg),
         units.m_to_mm(g.alt_m), min(65535, units.m_to_cm(g.eph_m)), min(65535, units.m_to_cm(g.epv_m)),

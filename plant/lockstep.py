@@ -15,7 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from link import hil
-from link.mavlink import mavlink, parse_datagram
+from link.hil_codec import HIL_ACTUATOR_CONTROLS, HilCodec
+from link.mavlink import mavlink
 
 
 @dataclass
@@ -36,6 +37,7 @@ class HilServer:
                  truth_rate_hz: float = hil.DEFAULT_TRUTH_RATE_HZ, lockstep: bool = True):
         self.heli = heli
         self.codec = codec
+        self.wire = HilCodec(codec)          # struct codec for the HIL frames, pymavlink for the rest
         self.latency = int(latency)
         self.lockstep = lockstep
         self.truth_every = max(1, int(round(heli.rate_hz / truth_rate_hz)))
@@ -59,12 +61,11 @@ class HilServer:
         Returns ``"heartbeat"`` if it held a HEARTBEAT (its sender becomes the
         autopilot), ``"actuators"`` if it held HIL_ACTUATOR_CONTROLS, else None.
         """
-        msgs, bad = parse_datagram(self.codec, data)
+        msgs, bad = self.wire.parse(data)
         self.count.malformed += bad if (msgs or bad) else 1     # a truncated frame decodes to nothing
         seen = None
-        for m in msgs:
-            kind = m.get_type()
-            if kind == "HIL_ACTUATOR_CONTROLS":
+        for kind, m in msgs:
+            if kind == HIL_ACTUATOR_CONTROLS:
                 self._on_actuators(m)
                 seen = seen or "actuators"
             elif kind == "HEARTBEAT":
@@ -73,15 +74,10 @@ class HilServer:
                 self.count.unexpected += 1
         return seen
 
-    def _on_actuators(self, m) -> None:
-        k = self.k_of(m.time_usec)
+    def _on_actuators(self, cmd: hil.ActuatorCommand) -> None:
+        k = self.k_of(cmd.t_us)
         if k is None or k > self.n:
             self.count.stale += 1
-            return
-        try:
-            cmd = hil.decode_actuators(m)
-        except Exception:
-            self.count.malformed += 1
             return
         if k in self.replies or k < self.n - self.latency:
             self.count.duplicates += 1
@@ -115,18 +111,17 @@ class HilServer:
         heli = self.heli
         sample, gps, truth = heli.step(cmd)
         self.n = heli.k
-        c = self.codec
-        buf = hil.encode_sensor(sample).pack(c)
+        w = self.wire
+        buf = w.sensor(sample)
         if gps is not None:
-            buf += hil.encode_gps(gps).pack(c)
+            buf += w.gps(gps)
         if self.n % self.truth_every == 0:
-            buf += hil.encode_truth(truth).pack(c)
+            buf += w.truth(truth)
         if heli.crashed and not self._crash_told:
             self._crash_told = True
             why = f"plant: CRASH: {heli.crash_reason}"
             self.events.append(f"{why} at t={heli.t_us / 1e6:.2f} s")
-            buf += mavlink.MAVLink_statustext_message(
-                mavlink.MAV_SEVERITY_CRITICAL, why[:50].encode(), 0, 0).pack(c)
+            buf += w.pack(mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_CRITICAL, why[:50].encode(), 0, 0))
         self.count.samples += 1
         if self.lockstep:
             self.outbox[self.n] = buf

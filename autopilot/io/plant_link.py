@@ -12,7 +12,8 @@ import socket
 from collections import OrderedDict
 
 from link import hil
-from link.mavlink import mavlink, new_codec, parse_datagram
+from link.hil_codec import HIL_SENSOR, HilCodec
+from link.mavlink import mavlink, new_codec
 
 ANNOUNCE_S = 0.5
 REPLY_CACHE = 16
@@ -26,6 +27,7 @@ class PlantLink:
         self.sock.bind(("127.0.0.1", 0))
         self.sock.setblocking(False)
         self.codec = new_codec(system_id, 1)
+        self.wire = HilCodec(self.codec)     # struct codec for the HIL frames, pymavlink for the rest
         self.replies: OrderedDict[int, bytes] = OrderedDict()
         self.last_t_us = -1
         self.last_rx_wall = None
@@ -42,7 +44,7 @@ class PlantLink:
             self._last_announce = now_wall
             hb = mavlink.MAVLink_heartbeat_message(
                 mavlink.MAV_TYPE_HELICOPTER, mavlink.MAV_AUTOPILOT_GENERIC, 0, 0, mavlink.MAV_STATE_ACTIVE, 3)
-            self._send(hb.pack(self.codec))
+            self._send(self.wire.pack(hb))
 
     def _send(self, data: bytes) -> None:
         try:
@@ -51,41 +53,46 @@ class PlantLink:
             pass   # plant not there (yet): the announce loop keeps trying
 
     def receive(self, now_wall: float) -> list:
-        """Drain the socket; return the new messages in order.
+        """Drain the socket; return the new messages in order, as ``(kind, object)`` pairs
+        (:meth:`link.hil_codec.HilCodec.parse`: HIL_SENSOR a ``hil.SensorSample``, HIL_GPS a
+        ``hil.GpsSample``, SIM_STATE and anything else a pymavlink message).
 
         Repeated samples are answered here from the cache and not returned.
         """
         out = []
+        recv, parse, replies = self.sock.recv, self.wire.parse, self.replies
         for _ in range(256):
             try:
-                data = self.sock.recv(65535)
+                data = recv(65535)
             except (BlockingIOError, InterruptedError):
                 break
             except ConnectionRefusedError:
                 continue
-            msgs, bad = parse_datagram(self.codec, data)
+            msgs, bad = parse(data)
             self.rx_bad += bad
-            for m in msgs:
+            if msgs:
                 self.last_rx_wall = now_wall
-                if m.get_type() == "HIL_SENSOR":
-                    t = m.time_usec
-                    if t in self.replies:
+            for item in msgs:
+                if item[0] == HIL_SENSOR:
+                    t = item[1].t_us
+                    if t in replies:
                         self.duplicates += 1
-                        self._send(self.replies[t])
+                        self._send(replies[t])
                         continue
                     if t <= self.last_t_us:
                         self.stale += 1
                         continue
-                out.append(m)
+                out.append(item)
         return out
 
     def reply(self, cmd: hil.ActuatorCommand) -> None:
         """Queue the answer to one sample; :meth:`flush` sends what a batch of samples produced."""
-        data = hil.encode_actuators(cmd).pack(self.codec)
+        data = self.wire.actuators(cmd)
         self.replies[cmd.t_us] = data
-        while len(self.replies) > REPLY_CACHE:
+        if len(self.replies) > REPLY_CACHE:
             self.replies.popitem(last=False)
-        self.last_t_us = max(self.last_t_us, cmd.t_us)
+        if cmd.t_us > self.last_t_us:
+            self.last_t_us = cmd.t_us
         self._pending.append(data)
 
     def flush(self) -> None:

@@ -1,0 +1,182 @@
+"""A fast MAVLink 2 codec for the HIL hot path: HIL_SENSOR, HIL_GPS, SIM_STATE, HIL_ACTUATOR_CONTROLS.
+
+pymavlink builds a message object, a header object and a CRC object for every
+frame and parses byte by byte: about 60 us a frame, several frames a sample.
+Here a frame is one ``struct`` over the payload with pymavlink's framing
+rules (MAVLink 2 header, trailing zero bytes of the payload cut, CRC-16/MCRF4XX
+over header and payload plus the message's CRC_EXTRA, by the same ``fastcrc``
+routine pymavlink uses), and a datagram is split frame by frame.  The bytes
+are pymavlink's, both ways (tests/link/test_hil_codec.py).
+
+Anything else (another message, a signed or MAVLink 1 frame, bad bytes, a
+truncated frame) goes to pymavlink (:func:`link.mavlink.parse_datagram`) from
+that frame on, so bad input is counted and dropped exactly as before.
+
+Sequence numbers count up per frame sent, as pymavlink's ``MAVLink.send`` does.
+"""
+from __future__ import annotations
+
+import struct
+
+from fastcrc.crc16 import mcrf4xx
+
+from link import hil, units
+from link.mavlink import mavlink, parse_datagram
+
+_HDR = struct.Struct("<BBBBBBBHB")
+_CRC = struct.Struct("<H")
+_MAGIC = 0xFD
+_HEADER_LEN = 10
+
+SENSOR = mavlink.MAVLink_hil_sensor_message
+GPS = mavlink.MAVLink_hil_gps_message
+TRUTH = mavlink.MAVLink_sim_state_message
+ACTUATORS = mavlink.MAVLink_hil_actuator_controls_message
+_ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+
+# decoded kinds (the first item of each parsed pair); anything else is a pymavlink message
+HIL_SENSOR, HIL_GPS, SIM_STATE, HIL_ACTUATOR_CONTROLS = "HIL_SENSOR", "HIL_GPS", "SIM_STATE", "HIL_ACTUATOR_CONTROLS"
+
+
+def _sensor(t) -> hil.SensorSample:
+    return hil.SensorSample(t[0], (t[1], t[2], t[3]), (t[4], t[5], t[6]), (t[7], t[8], t[9]),
+                            t[10], t[11], t[12], t[13], t[14])
+
+
+def _gps(t) -> hil.GpsSample:
+    # ordered fields: time_usec lat lon alt eph epv vel vn ve vd cog fix_type satellites_visible id yaw
+    return hil.GpsSample(t[0], t[11], units.e7_to_deg(t[1]), units.e7_to_deg(t[2]), units.mm_to_m(t[3]),
+                         t[4] / 100.0, t[5] / 100.0, (t[7] / 100.0, t[8] / 100.0, t[9] / 100.0), t[12])
+
+
+def _truth(t):
+    """SIM_STATE stays a pymavlink message: the autopilot forwards it to the ground stations as it came."""
+    return TRUTH(*t)
+
+
+def _actuators(t) -> hil.ActuatorCommand:
+    # ordered fields: time_usec flags controls[16] mode
+    k = t[2:18]
+    return hil.ActuatorCommand(t[0], (k[hil.CH1], k[hil.CH2], k[hil.CH6]), k[hil.CH4_TAIL], k[hil.CH3_THROTTLE],
+                               bool(t[18] & _ARMED))
+
+
+# msg id -> (kind, crc_extra, payload struct, payload -> object)
+_DECODERS = {
+    SENSOR.id: (HIL_SENSOR, SENSOR.crc_extra, SENSOR.unpacker, _sensor),
+    GPS.id: (HIL_GPS, GPS.crc_extra, GPS.unpacker, _gps),
+    TRUTH.id: (SIM_STATE, TRUTH.crc_extra, TRUTH.unpacker, _truth),
+    ACTUATORS.id: (HIL_ACTUATOR_CONTROLS, ACTUATORS.crc_extra, ACTUATORS.unpacker, _actuators),
+}
+
+
+class HilCodec:
+    """Encoder/decoder for one end of the HIL link.  ``fallback`` is the pymavlink codec for everything else."""
+
+    def __init__(self, fallback: "mavlink.MAVLink"):
+        self.fallback = fallback
+        self.seq = 0
+
+    # ------------------------------------------------------------------ encode
+    def frame(self, msg_id: int, crc_extra: int, payload: bytes) -> bytes:
+        """One MAVLink 2 frame, unsigned: pymavlink's ``MAVLink_message._pack``."""
+        p = payload.rstrip(b"\x00") or payload[:1]
+        fb = self.fallback
+        head = _HDR.pack(_MAGIC, len(p), 0, 0, self.seq, fb.srcSystem, fb.srcComponent, msg_id & 0xFFFF, msg_id >> 16)
+        crc = mcrf4xx(bytes((crc_extra,)), mcrf4xx(p, mcrf4xx(head[1:], 0xFFFF)))
+        self.seq = (self.seq + 1) & 0xFF
+        return head + p + _CRC.pack(crc)
+
+    def pack(self, msg) -> bytes:
+        """Any pymavlink message, through pymavlink (with this link's sequence number)."""
+        fb = self.fallback
+        fb.seq = self.seq
+        data = msg.pack(fb)
+        self.seq = (self.seq + 1) & 0xFF
+        return data
+
+    def sensor(self, s: hil.SensorSample) -> bytes:
+        """``link.hil.encode_sensor(s)`` packed."""
+        a, g, m = s.accel_b_m_s2, s.gyro_b_rad_s, s.mag_b_gauss
+        return self.frame(SENSOR.id, SENSOR.crc_extra, SENSOR.unpacker.pack(
+            s.t_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2], s.abs_pressure_hpa,
+            s.diff_pressure_hpa, s.pressure_alt_m, s.temperature_c, s.fields_updated, 0))
+
+    def gps(self, g: hil.GpsSample) -> bytes:
+        """``link.hil.encode_gps(g)`` packed."""
+        vn, ve, vd = g.vel_n_m_s
+        speed, cog = hil.gps_speed_cog(vn, ve)
+        m_to_cm = units.m_to_cm
+        return self.frame(GPS.id, GPS.crc_extra, GPS.unpacker.pack(
+            g.t_us, units.deg_to_e7(g.lat_deg), units.deg_to_e7(g.lon_deg), units.m_to_mm(g.alt_m),
+            min(65535, m_to_cm(g.eph_m)), min(65535, m_to_cm(g.epv_m)), min(65535, m_to_cm(speed)),
+            m_to_cm(vn), m_to_cm(ve), m_to_cm(vd), min(65535, cog), g.fix_type, g.satellites, 0, 0))
+
+    def truth(self, s: hil.TruthState) -> bytes:
+        """``link.hil.encode_truth(s)`` packed."""
+        w, x, y, z = units.quat_to_mavlink(s.quat)
+        e, a, g, v = s.euler_rad, s.accel_b_m_s2, s.gyro_b_rad_s, s.vel_n_m_s
+        return self.frame(TRUTH.id, TRUTH.crc_extra, TRUTH.unpacker.pack(
+            w, x, y, z, e[0], e[1], e[2], a[0], a[1], a[2], g[0], g[1], g[2], s.lat_deg, s.lon_deg, s.alt_m,
+            0.0, 0.0, v[0], v[1], v[2], units.deg_to_e7(s.lat_deg), units.deg_to_e7(s.lon_deg)))
+
+    def actuators(self, c: hil.ActuatorCommand) -> bytes:
+        """``link.hil.encode_actuators(c)`` packed."""
+        sw = c.swash
+        return self.frame(ACTUATORS.id, ACTUATORS.crc_extra, ACTUATORS.unpacker.pack(
+            c.t_us, 0, sw[0], sw[1], c.throttle, c.tail, 0.0, sw[2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            0.0, _ARMED if c.armed else 0))
+
+    # ------------------------------------------------------------------ decode
+    def parse(self, data: bytes) -> tuple[list, int]:
+        """One datagram -> ``([(kind, object), ...], bad_count)``.
+
+        The four HIL messages come back as ``link.hil`` samples (SIM_STATE as a
+        pymavlink message), however they were read; any other good message as
+        ``(msg.get_type(), msg)``.
+        """
+        out: list = []
+        i, n = 0, len(data)
+        fb = self.fallback
+        fast = fb.signing.secret_key is None
+        while i < n:
+            if not fast or data[i] != _MAGIC or i + _HEADER_LEN + 2 > n:
+                break
+            plen, flags = data[i + 1], data[i + 2]
+            end = i + _HEADER_LEN + plen + 2
+            dec = _DECODERS.get(data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16)
+            if dec is None or flags or end > n:
+                break
+            kind, crc_extra, st, build = dec
+            crc = mcrf4xx(bytes((crc_extra,)), mcrf4xx(data[i + 1:end - 2], 0xFFFF))
+            if crc != data[end - 2] | data[end - 1] << 8:
+                break
+            payload = data[i + _HEADER_LEN:end - 2]
+            size = st.size
+            if plen < size:
+                payload += bytes(size - plen)
+            elif plen > size:
+                payload = payload[:size]
+            try:
+                obj = build(st.unpack(payload))
+            except (ValueError, TypeError, OverflowError):
+                break
+            out.append((kind, obj))
+            i = end
+        bad = 0
+        if i < n:               # the rest, whatever it is, the way pymavlink reads it
+            msgs, bad = parse_datagram(fb, data[i:] if i else data)
+            for m in msgs:
+                kind = m.get_type()
+                conv = _FROM_PYMAVLINK.get(kind)
+                if conv is not None:
+                    try:
+                        m = conv(m)
+                    except (ValueError, TypeError, OverflowError, IndexError, AttributeError):
+                        bad += 1
+                        continue
+                out.append((kind, m))
+        return out, bad
+
+
+_FROM_PYMAVLINK = {HIL_SENSOR: hil.decode_sensor, HIL_GPS: hil.decode_gps, HIL_ACTUATOR_CONTROLS: hil.decode_actuators}
