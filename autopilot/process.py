@@ -156,8 +156,9 @@ class Autopilot:
                 self.plant.reply(self.vehicle.on_sensor(sample, time.perf_counter))
                 if self.t_us >= self.next_tick_us:
                     self.next_tick_us = self.t_us + self.tick_us
-                    self.send(self.services.tick(self.t_us, self.vehicle.snapshot(), transfer_us=wall_us(now_wall)),
-                              now_wall)
+                    # the snapshot only when a stream is due (building it costs more than the tick)
+                    snap = self.vehicle.snapshot() if self.t_us >= self.services.streams.next_due_us() else None
+                    self.send(self.services.tick(self.t_us, snap, transfer_us=wall_us(now_wall)), now_wall)
                 if self.vehicle.has_events():
                     self.flush_vehicle_events(now_wall)
                 if self.args.exit_after is not None and self.t_us >= self.args.exit_after * 1e6:
@@ -168,7 +169,10 @@ class Autopilot:
                 self.vehicle.on_truth(m)
 
     def on_gcs(self, transport, sock, now_wall: float) -> None:
-        for link, data, addr in transport.readable(sock, now_wall):
+        received = transport.readable(sock, now_wall)
+        if received:
+            self.services.snapshot = self.vehicle.snapshot()     # REQUEST_MESSAGE answers with the state now
+        for link, data, addr in received:
             for m in parse_datagram(self.log_codec, data, stream=link.stream)[0]:
                 self.tlog.write(wall_us_epoch(), m.get_msgbuf())
             self.send(self.services.receive(link.link_id, data, self.t_us, addr, stream=link.stream,

@@ -220,7 +220,7 @@ class Vehicle(SensorCalibration, Reporting):
             f = geo.magnetic_field_ned_nt(g.lat_deg, g.lon_deg, g.alt_m)
             self.mag_ref = tuple(float(v) for v in f)
             self._start_alignment()           # again, with the declination and field of this place
-        n, e, d = geo.geodetic_to_ned(g.lat_deg, g.lon_deg, g.alt_m, *self.origin)
+        n, e, d = self._local_geo().to_ned(g.lat_deg, g.lon_deg, g.alt_m)
         self.gps_ne, self.gps_d = (n, e), d
         if self._ins_origin != self.origin:           # a new NED origin (first fix, set home): start again
             self._ins_origin = self.origin

@@ -14,20 +14,22 @@ from link import geo
 from link.mavlink import mavlink
 
 GPS_LOST_US = 1_500_000
-GEODETIC_EVERY_US = 50_000
 
 
 class Reporting:
-    _geodetic_cache = (None, None, None)    # (t_us // GEODETIC_EVERY_US, lat, lon)
+    _geo: geo.LocalGeodetic | None = None
+
+    def _local_geo(self) -> geo.LocalGeodetic:
+        """Geodetic <-> NED about the current origin (home): pymap3d, linearised per 100 m cube (link.geo)."""
+        g = self._geo
+        if g is None or g.origin != tuple(float(v) for v in self.origin):
+            g = self._geo = geo.LocalGeodetic(*self.origin)
+        return g
 
     def _geodetic_of(self, n_m: float, e_m: float) -> tuple[float, float]:
-        """lat/lon of a local NED point (pymap3d), recomputed at most every GEODETIC_EVERY_US of sim time:
-        the snapshot is built at up to 60 Hz, GLOBAL_POSITION_INT goes out at 5 Hz."""
-        slot = self.t_us // GEODETIC_EVERY_US
-        if self._geodetic_cache[0] != slot:
-            lat, lon, _ = geo.ned_to_geodetic(n_m, e_m, 0.0, *self.origin)
-            self._geodetic_cache = (slot, lat, lon)
-        return self._geodetic_cache[1], self._geodetic_cache[2]
+        """lat/lon of a local NED point."""
+        lat, lon, _ = self._local_geo().to_geodetic(n_m, e_m, 0.0)
+        return lat, lon
 
     def landed_state(self) -> int:
         g = self.guidance

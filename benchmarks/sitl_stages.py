@@ -206,9 +206,10 @@ def floor(sim_s: float = 60.0, seed: int = 1, stages: bool = True) -> dict:
                     s = m
                     cmd = v.on_sensor(s, time.perf_counter)
                     pipeline.append(rx.actuators(cmd))
-                    if s.t_us >= next_tick:
+                    if s.t_us >= next_tick:          # as autopilot.process does
                         next_tick = s.t_us + tick_us
-                        for o in svc.tick(s.t_us, v.snapshot()):
+                        due = getattr(svc.streams, "next_due_us", lambda: 0)()
+                        for o in svc.tick(s.t_us, v.snapshot() if s.t_us >= due else None):
                             svc.encode(o)
                 elif kind == "HIL_GPS":
                     v.on_gps(m)

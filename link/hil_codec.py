@@ -70,6 +70,29 @@ _DECODERS = {
 }
 
 
+def frame(msg_id: int, crc_extra: int, payload: bytes, seq: int, system_id: int, component_id: int) -> bytes:
+    """An unsigned MAVLink 2 frame around a payload whose trailing zeros are already cut."""
+    head = _HDR.pack(_MAGIC, len(payload), 0, 0, seq, system_id, component_id, msg_id & 0xFFFF, msg_id >> 16)
+    crc = mcrf4xx(_CRC_EXTRA[crc_extra], mcrf4xx(payload, mcrf4xx(head[1:], 0xFFFF)))
+    return head + payload + _CRC.pack(crc)
+
+
+_CRC_EXTRA = [bytes((i,)) for i in range(256)]
+
+
+def reframe(msg, codec: "mavlink.MAVLink") -> bytes | None:
+    """``msg.pack(codec)`` for a message pymavlink has packed before (for another link), without packing it again.
+
+    Only the header (``codec``'s sequence number and ids) and the CRC are new;
+    the payload is the one pymavlink cut last time.  None when ``codec`` signs
+    (then pymavlink must pack it).  The caller makes sure the message has not
+    changed since it was packed.
+    """
+    if codec.signing.sign_outgoing or msg._payload is None:
+        return None
+    return frame(msg._header.msgId, msg.crc_extra, msg._payload, codec.seq, codec.srcSystem, codec.srcComponent)
+
+
 class HilCodec:
     """Encoder/decoder for one end of the HIL link.  ``fallback`` is the pymavlink codec for everything else."""
 
@@ -80,12 +103,11 @@ class HilCodec:
     # ------------------------------------------------------------------ encode
     def frame(self, msg_id: int, crc_extra: int, payload: bytes) -> bytes:
         """One MAVLink 2 frame, unsigned: pymavlink's ``MAVLink_message._pack``."""
-        p = payload.rstrip(b"\x00") or payload[:1]
         fb = self.fallback
-        head = _HDR.pack(_MAGIC, len(p), 0, 0, self.seq, fb.srcSystem, fb.srcComponent, msg_id & 0xFFFF, msg_id >> 16)
-        crc = mcrf4xx(bytes((crc_extra,)), mcrf4xx(p, mcrf4xx(head[1:], 0xFFFF)))
+        data = frame(msg_id, crc_extra, payload.rstrip(b"\x00") or payload[:1], self.seq, fb.srcSystem,
+                     fb.srcComponent)
         self.seq = (self.seq + 1) & 0xFF
-        return head + p + _CRC.pack(crc)
+        return data
 
     def pack(self, msg) -> bytes:
         """Any pymavlink message, through pymavlink (with this link's sequence number)."""
@@ -114,7 +136,7 @@ class HilCodec:
 
     def truth(self, s: hil.TruthState) -> bytes:
         """``link.hil.encode_truth(s)`` packed."""
-        w, x, y, z = units.quat_to_mavlink(s.quat)
+        w, x, y, z = units.quat_to_mavlink_floats(s.quat)
         e, a, g, v = s.euler_rad, s.accel_b_m_s2, s.gyro_b_rad_s, s.vel_n_m_s
         return self.frame(TRUTH.id, TRUTH.crc_extra, TRUTH.unpacker.pack(
             w, x, y, z, e[0], e[1], e[2], a[0], a[1], a[2], g[0], g[1], g[2], s.lat_deg, s.lon_deg, s.alt_m,
@@ -148,7 +170,7 @@ class HilCodec:
             if dec is None or flags or end > n:
                 break
             kind, crc_extra, st, build = dec
-            crc = mcrf4xx(bytes((crc_extra,)), mcrf4xx(data[i + 1:end - 2], 0xFFFF))
+            crc = mcrf4xx(_CRC_EXTRA[crc_extra], mcrf4xx(data[i + 1:end - 2], 0xFFFF))
             if crc != data[end - 2] | data[end - 1] << 8:
                 break
             payload = data[i + _HEADER_LEN:end - 2]

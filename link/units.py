@@ -30,6 +30,12 @@ def quat_to_mavlink(q_xyzw) -> np.ndarray:
     return np.concatenate([q[..., 3:4], q[..., 0:3]], axis=-1)
 
 
+def quat_to_mavlink_floats(q_xyzw) -> tuple[float, float, float, float]:
+    """:func:`quat_to_mavlink` of one quaternion, as four floats (no array: the per-sample HIL path)."""
+    x, y, z, w = q_xyzw
+    return float(w), float(x), float(y), float(z)
+
+
 def quat_from_mavlink(q_wxyz) -> np.ndarray:
     """MAVLink ``[w, x, y, z]`` -> scalar-last ``[x, y, z, w]`` (inside); works on (4,) or (N, 4)."""
     q = np.asarray(q_wxyz, dtype=float)

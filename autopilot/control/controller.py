@@ -213,7 +213,16 @@ class FlightController:
         """``airborne=True``: the rotor is already at speed (a start in the air, an autopilot restart
         in flight): no spool-up ramp, the loops fly from the first run."""
         self._params: Mapping[str, float] | None = params
+        self._gains_for: tuple | None = None      # (a copy of the parameters, their Gains)
         self.reset(airborne=airborne)
+
+    def _gains(self) -> Gains:
+        """Gains of the current parameters, rebuilt only when a parameter changed (comparing is ~100x cheaper)."""
+        p = self._params
+        c = self._gains_for
+        if c is None or c[0] != p:
+            c = self._gains_for = (dict(p) if p is not None else None, Gains.from_params(p))
+        return c[1]
 
     def reset(self, *, airborne: bool = False) -> None:
         self.state = ControllerState(thr=ThrottleState(1.0 if airborne else 0.0))
@@ -229,7 +238,7 @@ class FlightController:
         """
         if params is not None:
             self._params = params
-        g = Gains.from_params(self._params)
+        g = self._gains()
         s = self.state
         if pos_ned_m is None or not _finite(*map(float, pos_ned_m[:2])):
             return s.pos_out
@@ -265,7 +274,7 @@ class FlightController:
         """
         if params is not None:
             self._params = params
-        g = Gains.from_params(self._params)
+        g = self._gains()
         s = self.state
         dt = _dt(t_us, s.t12_us, g.att_hz)
         phi, theta, psi = (float(v) for v in estimate.euler_rad)

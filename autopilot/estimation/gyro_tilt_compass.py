@@ -88,12 +88,14 @@ def gtc_step(p: GtcParams, s: GtcState, dt: float, gyro, accel, mag) -> GtcState
     w = (g0 + ag * (gyro[0] - g0), g1 + ag * (gyro[1] - g1), g2 + ag * (gyro[2] - g2))
     if p.accel_tau_s > 0.0:
         aa = lag_gain(dt, p.accel_tau_s)
-        f = tuple(s.accel[i] + aa * (accel[i] - s.accel[i]) for i in range(3))
+        sa = s.accel
+        f = (sa[0] + aa * (accel[0] - sa[0]), sa[1] + aa * (accel[1] - sa[1]), sa[2] + aa * (accel[2] - sa[2]))
     else:
         f = accel
     if p.mag_tau_s > 0.0:
         am = lag_gain(dt, p.mag_tau_s)
-        m = tuple(s.mag[i] + am * (mag[i] - s.mag[i]) for i in range(3))
+        sm = s.mag
+        m = (sm[0] + am * (mag[0] - sm[0]), sm[1] + am * (mag[1] - sm[1]), sm[2] + am * (mag[2] - sm[2]))
     else:
         m = mag
     a = 1.0 - math.exp(-dt / p.tau_s)                           # alpha for this dt (same tau at any rate)

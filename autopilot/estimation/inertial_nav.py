@@ -83,6 +83,12 @@ def _finite(*xs: float) -> bool:
 
 def _floats(v, n: int):
     """n finite floats from a sequence, or None."""
+    if type(v) is tuple and len(v) == n:             # the per-sample case: no conversion, no copy
+        for x in v:
+            if type(x) is not float:
+                break
+        else:
+            return v if _finite(*v) else None
     try:
         out = tuple(float(v[i]) for i in range(n))
     except (TypeError, ValueError, IndexError):

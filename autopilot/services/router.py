@@ -23,6 +23,7 @@ from collections.abc import Callable, Hashable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from link.hil_codec import reframe
 from link.mavlink import mavlink, new_codec, parse_datagram
 
 from . import modes, telemetry
@@ -97,6 +98,7 @@ class GroundServices:
             allowed = frozenset(named_values)
             self._nvf_filter = allowed.__contains__
         self.links: dict[Hashable, _Link] = {}
+        self._packed: dict[int, object] = {}      # id -> message pymavlink packed since the last tick (encode)
         self._pending_params: list[str] = []
         self._pending_out: list[tuple] = []
         params.subscribe(self._param_changed)
@@ -146,10 +148,23 @@ class GroundServices:
         return out
 
     def encode(self, out: Outgoing) -> bytes:
-        """The frame for ``out``, packed by its link's codec."""
+        """The frame for ``out``, packed by its link's codec (its own sequence number, counting up per frame).
+
+        A message that goes to several links in one tick is packed by pymavlink
+        once; the other links get it re-framed (link.hil_codec.reframe: new
+        header and CRC, the same payload).
+        """
         link = self.links[out.link_id]
         link.stats.sent += 1
-        return out.msg.pack(link.codec)
+        codec, msg = link.codec, out.msg
+        data = reframe(msg, codec) if self._packed.get(id(msg)) is msg else None
+        if data is None:
+            data = msg.pack(codec)
+            if len(self._packed) > 256:
+                self._packed.clear()
+            self._packed[id(msg)] = msg
+        codec.seq = (codec.seq + 1) & 0xFF
+        return data
 
     # -- messages in ------------------------------------------------------------------------------
     def handle(self, msg, link_id: Hashable, t_us: int, addr=None, transfer_us: int | None = None) -> list[Outgoing]:
@@ -204,6 +219,7 @@ class GroundServices:
         a high speed-up must not see the vehicle give up in a few wall
         milliseconds); otherwise on ``t_us``.
         """
+        self._packed.clear()          # messages are built afresh from here on
         if snapshot is not None:
             self.snapshot = snapshot
         s = self.snapshot

@@ -279,18 +279,39 @@ class StreamScheduler:
         if default_hz:
             self.default_hz.update(default_hz)
         self.links: dict[Hashable, _LinkStreams] = {}
+        self._next_due: int | None = None        # earliest deadline on any link (None = work it out)
 
     def add_link(self, link_id: Hashable) -> None:
         if link_id not in self.links:
             self.links[link_id] = _LinkStreams({i: _interval_us(hz) for i, hz in self.default_hz.items()})
+            self._next_due = None
 
     def remove_link(self, link_id: Hashable) -> None:
         self.links.pop(link_id, None)
+        self._next_due = None
+
+    def next_due_us(self) -> float:
+        """The earliest time any stream is due on any link (-inf: now; inf: nothing is streamed).
+
+        ``due(t_us)`` returns nothing before it, so a caller can skip building a snapshot.
+        """
+        if self._next_due is None:
+            nxt = math.inf
+            for ls in self.links.values():
+                for msg_id, iv in ls.interval_us.items():
+                    if iv > 0:
+                        n = ls.next_us.get(msg_id)
+                        if n is None:
+                            return -math.inf
+                        nxt = min(nxt, n)
+            self._next_due = nxt
+        return self._next_due
 
     def set_default(self, msg_id: int, hz: float) -> None:
         """A new default rate (from a parameter): applied to every link still at the old default."""
         old = _interval_us(self.default_hz.get(msg_id, 0.0))
         self.default_hz[msg_id] = hz
+        self._next_due = None
         new = _interval_us(hz)
         for ls in self.links.values():
             if msg_id not in ls.explicit and ls.interval_us.get(msg_id) == old:
@@ -309,6 +330,7 @@ class StreamScheduler:
         if msg_id not in self.default_hz:
             return False
         self.add_link(link_id)
+        self._next_due = None
         ls = self.links[link_id]
         if interval_us < 0:
             ls.interval_us[msg_id] = 0
@@ -323,6 +345,7 @@ class StreamScheduler:
     def request_data_stream(self, link_id: Hashable, stream_id: int, rate_hz: int, start: bool) -> None:
         """REQUEST_DATA_STREAM: a group at ``rate_hz`` (or stopped); explicitly set messages are left alone."""
         self.add_link(link_id)
+        self._next_due = None
         ls = self.links[link_id]
         if stream_id == S.MAV_DATA_STREAM_ALL:
             ids = [s.msg_id for s in STREAMS if s.data_stream is not None]
@@ -336,6 +359,9 @@ class StreamScheduler:
 
     def due(self, t_us: int) -> dict[Hashable, list[int]]:
         out: dict[Hashable, list[int]] = {}
+        if t_us < self.next_due_us():
+            return out
+        self._next_due = None
         for link_id, ls in self.links.items():
             msgs = []
             for msg_id, iv in ls.interval_us.items():

@@ -158,3 +158,20 @@ def test_nan_values_travel_like_pymavlink():
     assert data == pym(hil.encode_sensor(s), ref, 0)
     (_, got), = HilCodec(new_codec(1, 1)).parse(data)[0]
     assert math.isnan(got.accel_b_m_s2[0]) and got.accel_b_m_s2[2] == pytest.approx(-9.8, rel=1e-6)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: mavlink.MAVLink_attitude_message(1234, 0.1, -0.2, 3.0, 0.01, 0.02, 0.0),
+    lambda: mavlink.MAVLink_statustext_message(6, b"armed", 0, 0),
+    lambda: mavlink.MAVLink_battery_status_message(0, 0, 1, 32767, [65535] * 10, -1, -1, -1, 80, 0, 1, [0] * 4, 0, 0),
+    lambda: mavlink.MAVLink_heartbeat_message(4, 0, 0, 0, 0, 3),
+])
+def test_reframe_gives_pymavlink_bytes_for_another_link(make):
+    from link.hil_codec import reframe
+    a, b = new_codec(3, 1), new_codec(3, 1)
+    a.seq, b.seq = 17, 200
+    msg = make()
+    msg.pack(a)
+    assert reframe(msg, b) == make().pack(b)
+    b.signing.sign_outgoing = True
+    assert reframe(msg, b) is None                  # a signing link: pymavlink packs it
