@@ -4,6 +4,9 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 ARGS   ?=
+# two pytest workers: the tests pick free ports and temporary directories, so they run side by side;
+# a file stays on one worker (its shared set-ups are made once)
+PYTEST_PAR ?= -n 2 --dist loadfile
 
 .PHONY: sitl test bench study clean
 
@@ -17,7 +20,7 @@ sitl: $(STAMP)
 	$(VENV)/bin/minirotor sitl $(ARGS)
 
 test: $(STAMP)
-	$(PY) -m pytest -q $(ARGS)
+	$(PY) -m pytest -q $(PYTEST_PAR) $(ARGS)
 
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(PY) $$b || exit 1; done

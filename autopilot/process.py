@@ -28,6 +28,7 @@ from link.sitl import add_common_options, add_link_options, ports
 PLANT_TIMEOUT_S = 1.0          # wall seconds without samples before the plant link counts as lost
 HOUSEKEEPING_S = 0.05
 MAX_STREAM_HZ = 60             # the services' tick runs at most this often in simulated time
+GCS_FLUSH_S = 0.002            # wall seconds between ground-station flushes while samples stream in
 GCS_WALL_MIN_S = 3.0           # a GCS also has to be silent this long in wall time to count as lost
 
 
@@ -101,6 +102,8 @@ class Autopilot:
         self._status_wall = time.monotonic()
         self._status_sim = 0
         self._wall_heartbeat = 0.0
+        self._gcs_flushed = 0.0           # wall time of the last ground-station flush
+        self._gcs_spoke = False           # a ground station sent something since then
         self._first_sample_wall: float | None = None
         self._first_sample_us = 0
 
@@ -121,8 +124,14 @@ class Autopilot:
                     logged.add(id(o.msg))
                     self.tlog.write(wall_us_epoch(), o.msg.get_msgbuf())
 
-    def flush(self) -> None:
+    def flush(self, now_wall: float | None = None) -> None:
+        """Send what is queued: the plant's replies at once; the ground stations' frames at most every
+        GCS_FLUSH_S of wall time (``now_wall`` given), so at a high speed-up a datagram carries many ticks
+        of telemetry instead of one, and always when a ground station spoke (its replies go at once)."""
         self.plant.flush()
+        if now_wall is not None and not self._gcs_spoke and now_wall - self._gcs_flushed < GCS_FLUSH_S:
+            return
+        self._gcs_flushed, self._gcs_spoke = (now_wall if now_wall is not None else time.monotonic()), False
         for link in self.links.values():
             if link.outbox:
                 link.flush()
@@ -246,13 +255,15 @@ class Autopilot:
         last_house = 0.0
         select = self.sel.select
         while self.running:
-            for key, _ in select(HOUSEKEEPING_S):
-                now = time.monotonic()
+            events = select(HOUSEKEEPING_S)
+            now = time.monotonic()
+            for key, _ in events:
                 if key.data is None:
                     self.on_plant(self.plant.receive(now), now)
                 else:
+                    self._gcs_spoke = True
                     self.on_gcs(key.data, key.fileobj, now)
-            self.flush()
+            self.flush(now if events else None)
             now = time.monotonic()
             if now - last_house >= HOUSEKEEPING_S:
                 last_house = now

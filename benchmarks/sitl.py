@@ -1,50 +1,157 @@
-"""Whole-SITL speed: plant + autopilot as two processes in lockstep at --speedup 0.
+"""Whole-SITL speed, each process's CPU per sample by stage, and the compute floor, in one run.
 
-Runs ``minirotor sitl --exit-after SIM_S`` a few times and prints the achieved
-simulated seconds per wall second that the autopilot itself reports on exit
-(its first sample to its last), plus the scheduler's slip/overrun counts.
-Target (issue 4): at least 30x real time on this 2-core machine.
+1. **Whole SITL** (issue 11): ``minirotor sitl --speedup 0 --sensors report
+   --wind 3,270,1`` timed from outside, two runs of different ``--exit-after``
+   (SHORT and LONG simulated seconds) so that start-up cancels:
+   speed = (LONG - SHORT) / (wall(LONG) - wall(SHORT)).  Median of ``--runs``
+   pairs.  The links are the default ones (two UDP ground-station links and a
+   TCP server) on free ports, so that nothing collides with a running SITL.
+2. **Stages**: the same two processes with stage timers
+   (benchmarks/sitl_stages.py): CPU microseconds per 120 Hz sample for decode,
+   estimator, INS, control, services and telemetry, encode, and I/O (the rest
+   of the process's CPU time: select, recv, sendto, the loop).
+3. **Compute floor**: the same plant and the same Vehicle (with the services
+   and two links) stepped in one process, no sockets, bytes handed across in
+   memory; it flies (arms, climbs to 30 ft, holds).
 
-    python benchmarks/sitl.py [--sim-s 120] [--runs 3]
+Then the I/O + codec share of each process's CPU per sample (goal <= 30 %).
+The machine's load (``os.getloadavg``) is printed with every figure: on a
+shared machine compare trees in the same run (``--tree DIR`` runs another
+checkout's code with this script's harness).
+
+    python benchmarks/sitl.py [--short 20] [--long 80] [--runs 3] [--stage-s 40] [--floor-s 60]
 """
 from __future__ import annotations
 
 import argparse
-import re
+import json
+import os
+import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
+import time
+from pathlib import Path
 
-sys.path.insert(0, ".")
-from gcs_tools.testing import free_udp_port  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != ROOT / "benchmarks"]
+sys.path.insert(0, str(ROOT))
+from gcs_tools.testing import end_processes, free_udp_port  # noqa: E402
 
-LINE = re.compile(r"= x([0-9.]+) real time; scheduler slips (\d+), overruns (\d+)")
+WORLD = ["--sensors", "report", "--wind", "3,270,1", "--seed", "1"]
 
 
-def one_run(sim_s: float) -> tuple[float, int, int]:
+def load() -> str:
+    return "load %.2f %.2f %.2f" % os.getloadavg()
+
+
+def links() -> list[str]:
+    """The default links (gcs + api UDP out, a TCP server) on free ports."""
+    return ["--no-default-links", "--gcs", f"udpout:127.0.0.1:{free_udp_port()}",
+            "--gcs", f"udpout:127.0.0.1:{free_udp_port()}", "--tcp", str(free_udp_port())]
+
+
+def env(tree: Path) -> dict:
+    return dict(os.environ, PYTHONPATH=str(tree), PYTHONUNBUFFERED="1")
+
+
+def sitl_wall(tree: Path, sim_s: float) -> float:
+    """Wall seconds of one ``minirotor sitl --exit-after sim_s`` run, start-up included."""
     with tempfile.TemporaryDirectory() as wd:
-        cmd = [sys.executable, "-m", "link.cli", "sitl", "--speedup", "0", "--exit-after", str(sim_s),
-               "--no-default-links", "--tcp", "0", "--plant-port", str(free_udp_port()),
-               "--gcs", f"udpout:127.0.0.1:{free_udp_port()}", "--workdir", wd, "--quiet"]
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=sim_s * 2 + 60).stdout
-    m = LINE.search(out)
-    if not m:
-        raise RuntimeError(f"no speed line in the output:\n{out}")
-    return float(m.group(1)), int(m.group(2)), int(m.group(3))
+        cmd = [sys.executable, "-m", "link.cli", "sitl", "--speedup", "0", "--exit-after", str(sim_s), *WORLD,
+               "--plant-port", str(free_udp_port()), *links(), "--workdir", wd, "--quiet"]
+        t0 = time.monotonic()
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=sim_s * 5 + 120, cwd=tree, env=env(tree))
+        wall = time.monotonic() - t0
+    if "run complete" not in out.stdout:
+        raise RuntimeError(f"sitl run failed:\n{out.stdout}\n{out.stderr}")
+    return wall
+
+
+def whole(tree: Path, short: float, long: float, runs: int) -> list[float]:
+    speeds = []
+    for i in range(runs):
+        ws, wl = sitl_wall(tree, short), sitl_wall(tree, long)
+        speeds.append((long - short) / max(wl - ws, 1e-6))
+        print(f"  pair {i + 1}: {short:g} s in {ws:.2f} s, {long:g} s in {wl:.2f} s -> x{speeds[-1]:.1f} ({load()})",
+              flush=True)
+    return speeds
+
+
+def stages(tree: Path, sim_s: float) -> tuple[dict, dict]:
+    """Both processes with stage timers (benchmarks/sitl_stages.py probe); returns (autopilot, plant) figures."""
+    probe = tree / "benchmarks" / "sitl_stages.py"
+    if tree != ROOT:
+        shutil.copy(ROOT / "benchmarks" / "sitl_stages.py", probe)
+    with tempfile.TemporaryDirectory() as wd:
+        wd = Path(wd)
+        port = free_udp_port()
+        plant = subprocess.Popen([sys.executable, str(probe), "plant", str(wd / "plant.json"), "--",
+                                  "--plant-port", str(port), "--speedup", "0", *WORLD],
+                                 cwd=tree, env=env(tree), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            time.sleep(1.0)
+            subprocess.run([sys.executable, str(probe), "autopilot", str(wd / "ap.json"), "--",
+                            "--plant-port", str(port), *links(), "--workdir", str(wd), "--exit-after", str(sim_s)],
+                           cwd=tree, env=env(tree), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                           timeout=sim_s * 10 + 120, check=True)
+        finally:
+            end_processes([plant])
+        return json.loads((wd / "ap.json").read_text()), json.loads((wd / "plant.json").read_text())
+
+
+def floor(tree: Path, sim_s: float) -> dict:
+    probe = tree / "benchmarks" / "sitl_stages.py"
+    out = subprocess.run([sys.executable, str(probe), str(sim_s)], cwd=tree, env=env(tree), capture_output=True,
+                         text=True, timeout=sim_s * 10 + 120, check=True)
+    return json.loads(out.stdout)
+
+
+def share(us: dict) -> float:
+    """I/O + codec (decode, encode) as a fraction of the process's CPU per sample."""
+    return (us.get("I/O", 0.0) + us.get("decode", 0.0) + us.get("encode", 0.0)) / us["total"]
+
+
+def table(name: str, us: dict) -> None:
+    print(f"  {name}: " + ", ".join(f"{k} {v:.1f}" for k, v in us.items() if k != "total")
+          + f" | total {us['total']:.1f} us/sample; I/O + codec {100 * share(us):.0f} % (goal <= 30 %)")
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--sim-s", type=float, default=120.0)
+    p.add_argument("--short", type=float, default=20.0)
+    p.add_argument("--long", type=float, default=80.0)
     p.add_argument("--runs", type=int, default=3)
+    p.add_argument("--stage-s", type=float, default=40.0, help="simulated seconds of the stage-timer run")
+    p.add_argument("--floor-s", type=float, default=60.0, help="simulated seconds of the compute floor")
+    p.add_argument("--tree", type=Path, default=ROOT, help="the checkout whose code is measured (default: this one)")
+    p.add_argument("--skip-whole", action="store_true")
     a = p.parse_args()
-    runs = [one_run(a.sim_s) for _ in range(a.runs)]
-    for i, (x, slips, overruns) in enumerate(runs, 1):
-        print(f"run {i}: x{x:.1f} real time, scheduler slips {slips}, overruns {overruns}")
-    med = statistics.median(r[0] for r in runs)
-    print(f"SITL lockstep --speedup 0, {a.sim_s:g} simulated s per run: median x{med:.1f} real time "
-          f"(target >= 30x) -> {'met' if med >= 30 else 'NOT met'}")
+    tree = a.tree.resolve()
+    print(f"minirotor SITL benchmark, code from {tree}; {os.cpu_count()} CPUs, {load()}", flush=True)
+    if not a.skip_whole:
+        print("1. whole SITL, timed from outside (two --exit-after lengths, start-up cancels):", flush=True)
+        speeds = whole(tree, a.short, a.long, a.runs)
+        med = statistics.median(speeds)
+        print(f"  whole SITL --speedup 0 --sensors report --wind 3,270,1: median x{med:.1f} real time "
+              f"(target 120, at least 80 on a quiet 2-core machine) ({load()})", flush=True)
+    print(f"2. CPU per 120 Hz sample by stage, the real processes over UDP ({a.stage_s:g} simulated s, {load()}):",
+          flush=True)
+    ap, pl = stages(tree, a.stage_s)
+    table("autopilot", ap["us"])
+    table("plant", pl["us"])
+    cpu_bound = max(ap["us"]["total"], pl["us"]["total"])
+    print(f"  the busier process bounds a pipelined SITL at x{1e6 / 120 / cpu_bound:.1f} (one core each)", flush=True)
+    print(f"3. compute floor: plant + Vehicle + services in one process, no sockets ({a.floor_s:g} simulated s, "
+          f"{load()}):", flush=True)
+    f = floor(tree, a.floor_s)
+    print(f"  {f['sim_s']:g} s in {f['cpu_s']:.2f} CPU s = x{f['x_cpu']:.1f} on one core "
+          f"({1e6 * f['cpu_s'] / f['samples']:.0f} us/sample for both sides); flying: {f['flying']}")
+    print("  autopilot: " + ", ".join(f"{k} {v:.1f}" for k, v in f["autopilot_us"].items()) + " us/sample")
+    print("  plant: " + ", ".join(f"{k} {v:.1f}" for k, v in f["plant_us"].items()) + " us/sample")
+    print(json.dumps({"autopilot_us": ap["us"], "plant_us": pl["us"], "floor": {k: f[k] for k in (
+        "cpu_s", "x_cpu", "autopilot_us", "plant_us")}}))
     return 0
 
 

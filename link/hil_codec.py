@@ -61,12 +61,12 @@ def _actuators(t) -> hil.ActuatorCommand:
                                bool(t[18] & _ARMED))
 
 
-# msg id -> (kind, crc_extra, payload struct, payload -> object)
+# msg id -> (kind, CRC_EXTRA as one byte, payload struct, payload -> object)
 _DECODERS = {
-    SENSOR.id: (HIL_SENSOR, SENSOR.crc_extra, SENSOR.unpacker, _sensor),
-    GPS.id: (HIL_GPS, GPS.crc_extra, GPS.unpacker, _gps),
-    TRUTH.id: (SIM_STATE, TRUTH.crc_extra, TRUTH.unpacker, _truth),
-    ACTUATORS.id: (HIL_ACTUATOR_CONTROLS, ACTUATORS.crc_extra, ACTUATORS.unpacker, _actuators),
+    SENSOR.id: (HIL_SENSOR, bytes((SENSOR.crc_extra,)), SENSOR.unpacker, _sensor),
+    GPS.id: (HIL_GPS, bytes((GPS.crc_extra,)), GPS.unpacker, _gps),
+    TRUTH.id: (SIM_STATE, bytes((TRUTH.crc_extra,)), TRUTH.unpacker, _truth),
+    ACTUATORS.id: (HIL_ACTUATOR_CONTROLS, bytes((ACTUATORS.crc_extra,)), ACTUATORS.unpacker, _actuators),
 }
 
 
@@ -160,28 +160,26 @@ class HilCodec:
         out: list = []
         i, n = 0, len(data)
         fb = self.fallback
-        fast = fb.signing.secret_key is None
-        while i < n:
-            if not fast or data[i] != _MAGIC or i + _HEADER_LEN + 2 > n:
+        fast = fb.signing.secret_key is None      # a signing link: pymavlink checks every frame
+        head, decoders = _HDR.unpack_from, _DECODERS
+        while fast and i < n:
+            if n - i < _HEADER_LEN + 2 or data[i] != _MAGIC:
                 break
-            plen, flags = data[i + 1], data[i + 2]
+            _, plen, flags, _, _, _, _, lo, hi = head(data, i)
+            dec = decoders.get(lo | hi << 16)
             end = i + _HEADER_LEN + plen + 2
-            dec = _DECODERS.get(data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16)
             if dec is None or flags or end > n:
                 break
-            kind, crc_extra, st, build = dec
-            crc = mcrf4xx(_CRC_EXTRA[crc_extra], mcrf4xx(data[i + 1:end - 2], 0xFFFF))
-            if crc != data[end - 2] | data[end - 1] << 8:
+            kind, extra, st, build = dec
+            if mcrf4xx(extra, mcrf4xx(data[i + 1:end - 2], 0xFFFF)) != data[end - 2] | data[end - 1] << 8:
                 break
-            payload = data[i + _HEADER_LEN:end - 2]
-            size = st.size
-            if plen < size:
-                payload += bytes(size - plen)
-            elif plen > size:
-                payload = payload[:size]
             try:
-                obj = build(st.unpack(payload))
-            except (ValueError, TypeError, OverflowError):
+                if plen >= st.size:          # a longer payload (a newer dialect's extensions) is cut
+                    t = st.unpack_from(data, i + _HEADER_LEN)
+                else:                        # MAVLink 2 cut the trailing zeros: put them back
+                    t = st.unpack(data[i + _HEADER_LEN:end - 2] + bytes(st.size - plen))
+                obj = build(t)
+            except (ValueError, TypeError, OverflowError, struct.error):
                 break
             out.append((kind, obj))
             i = end

@@ -106,8 +106,9 @@ class HilServer:
             cmd = hil.INITIAL_COMMAND if k < 1 else self.replies.pop(k)
         else:
             cmd = self.latest
-        for old in [j for j in self.replies if j < k]:
-            del self.replies[old]
+        if len(self.replies) > self.latency:      # (lockstep keeps only replies >= k: nothing to drop)
+            for old in [j for j in self.replies if j < k]:
+                del self.replies[old]
         heli = self.heli
         sample, gps, truth = heli.step(cmd)
         self.n = heli.k
@@ -125,8 +126,9 @@ class HilServer:
         self.count.samples += 1
         if self.lockstep:
             self.outbox[self.n] = buf
-            for old in [j for j in self.outbox if j <= self.n - self.latency - 1]:
-                del self.outbox[old]
+            if len(self.outbox) > self.latency + 1:
+                for old in [j for j in self.outbox if j <= self.n - self.latency - 1]:
+                    del self.outbox[old]
         return buf
 
     def unanswered(self) -> list[bytes]:

@@ -302,7 +302,10 @@ class Helicopter:
         gps = None
         if self.gps.due(self.k, self.rate_hz, self.gps_rate_hz):
             h0 = self.home
-            gps = self.gps.sample(t_us, lambda n, e, d: geo.ned_to_geodetic(n, e, d, h0[0], h0[1], h0[2]))
+            lg = getattr(self, "_local_geo", None)
+            if lg is None or lg.origin != h0[:3]:       # pymap3d, linearised per 100 m cube (link.geo)
+                lg = self._local_geo = geo.LocalGeodetic(*h0[:3])
+            gps = self.gps.sample(t_us, lg.to_geodetic)
         lat = self.home[0] + self._dlat_dn * s[0] + self._dlat_de * s[1]
         lon = self.home[1] + self._dlon_dn * s[0] + self._dlon_de * s[1]
         truth = TruthState((s[6], s[7], s[8], s[9]), dyn.euler_from_quat(s[6], s[7], s[8], s[9]),

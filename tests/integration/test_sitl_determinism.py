@@ -1,0 +1,44 @@
+"""The whole two-process SITL in lockstep is deterministic: the same seed gives the same truth and estimate.
+
+``minirotor sitl --speedup 0 --exit-after 8`` (gusty wind, the report's sensors),
+twice with one seed and once with another; the autopilot's tlog holds every
+SIM_STATE (the plant's truth, forwarded) and ATTITUDE (its estimate) it sent.
+Their payloads must be equal run for run, whatever the machine's load did to
+the timing, and differ for another seed.
+"""
+import subprocess
+import sys
+
+from gcs_tools.testing import free_udp_port
+from link.mavlink import mavutil
+
+SIM_S = 8.0
+
+
+def run(tmp_path, seed: int) -> dict[str, list[bytes]]:
+    wd = tmp_path / f"run{seed}-{len(list(tmp_path.iterdir()))}"
+    cmd = [sys.executable, "-m", "link.cli", "sitl", "--speedup", "0", "--exit-after", str(SIM_S),
+           "--seed", str(seed), "--sensors", "report", "--wind", "3,270,1", "--no-default-links", "--tcp", "0",
+           "--plant-port", str(free_udp_port()), "--gcs", f"udpout:127.0.0.1:{free_udp_port()}",
+           "--workdir", str(wd), "--quiet"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+    assert "run complete" in out.stdout, out.stdout + out.stderr
+    log = mavutil.mavlink_connection(str(wd / "logs" / "0001.tlog"))
+    got: dict[str, list[bytes]] = {"SIM_STATE": [], "ATTITUDE": []}
+    while (m := log.recv_match(type=list(got))) is not None:
+        got[m.get_type()].append(bytes(m.get_msgbuf()[10:-2]))     # the payload (headers carry sequence numbers)
+    log.close()
+    return got
+
+
+def test_same_seed_same_trajectory_and_estimate(tmp_path):
+    a, b, c = run(tmp_path, 3), run(tmp_path, 3), run(tmp_path, 4)
+    n = min(len(a["SIM_STATE"]), len(b["SIM_STATE"]))
+    assert n >= 0.8 * 4 * SIM_S                     # SIM_STATE streams at 4 Hz
+    assert a["SIM_STATE"][:n] == b["SIM_STATE"][:n]
+    m = min(len(a["ATTITUDE"]), len(b["ATTITUDE"]))
+    assert m >= 0.8 * 12 * SIM_S
+    assert a["ATTITUDE"][:m] == b["ATTITUDE"][:m]
+    assert len(set(a["SIM_STATE"][:n])) > n // 2    # the truth moves (gusts on the skids, sensor noise)
+    k = min(n, len(c["SIM_STATE"]))
+    assert a["SIM_STATE"][:k] != c["SIM_STATE"][:k]
