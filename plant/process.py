@@ -131,6 +131,12 @@ def _run(sock, server: HilServer, args, stop: _Stop) -> None:
     last_resend = 0.0
     warned = False
 
+    poller = select.poll()               # registered once (select.select rebuilds its lists every call)
+    poller.register(sock, select.POLLIN)
+
+    def wait(timeout_s: float) -> None:
+        poller.poll(max(0, int(timeout_s * 1000 + 0.999)))
+
     def drain():
         nonlocal peer
         while True:
@@ -156,7 +162,7 @@ def _run(sock, server: HilServer, args, stop: _Stop) -> None:
     while not stop.flag:
         drain()
         if peer is None:
-            select.select([sock], [], [], POLL_S)
+            wait(POLL_S)
             continue
         if end_us is not None and heli.t_us >= end_us:
             break
@@ -174,7 +180,7 @@ def _run(sock, server: HilServer, args, stop: _Stop) -> None:
                     print(f"plant: no HIL_ACTUATOR_CONTROLS for sample {server.needed()} "
                           f"(t={heli.t_us / 1e6:.3f} s) from {peer[0]}:{peer[1]} for {args.warn_after:g} s; "
                           f"holding the state and re-sending", flush=True)
-            select.select([sock], [], [], min(POLL_S, RESEND_S))
+            wait(min(POLL_S, RESEND_S))
             continue
         if waiting_since is not None:
             if warned:
@@ -188,12 +194,11 @@ def _run(sock, server: HilServer, args, stop: _Stop) -> None:
                 wall0, sim0 = now, heli.t_us
             due = wall0 + (heli.t_us - sim0) / 1e6 / speed
             if due - now > 2e-4:
-                select.select([sock], [], [], min(POLL_S, due - now))
+                select.select([sock], [], [], min(POLL_S, due - now))   # sub-millisecond pacing
                 continue
             if now - due > 0.5:        # far behind (machine too slow): re-anchor instead of bursting
                 wall0, sim0 = now, heli.t_us
-        buf = server.step()
-        _send(buf, peer)
+        _send(server.step(), peer)
         for line in server.events:
             print(line, flush=True)
         server.events.clear()
