@@ -1,6 +1,7 @@
 """``minirotor autopilot`` / ``python -m autopilot``: the autopilot process.
 
-The I/O edge around :class:`autopilot.vehicle.Vehicle` (flight logic) and
+The I/O edge around :class:`autopilot.vehicle.Vehicle` (flight logic, reached
+through :class:`autopilot.services.vehicle_edge.VehicleEdge`) and
 :class:`autopilot.services.router.GroundServices` (ground-station protocols):
 one selector loop over the plant socket and every ground-station socket.
 
@@ -25,9 +26,8 @@ from autopilot.services.tlog import TlogWriter
 from link.mavlink import new_codec, parse_datagram
 from link.sitl import add_common_options, add_link_options, ports
 
-PLANT_TIMEOUT_S = 1.0          # wall seconds without samples before the plant link counts as lost
+PLANT_RESTARTED_EXIT = 3       # exit status when the plant restarted under the autopilot
 HOUSEKEEPING_S = 0.05
-MAX_STREAM_HZ = 60             # the services' tick runs at most this often in simulated time
 GCS_FLUSH_S = 0.002            # wall seconds between ground-station flushes while samples stream in
 GCS_WALL_MIN_S = 3.0           # a GCS also has to be silent this long in wall time to count as lost
 
@@ -48,7 +48,7 @@ class Autopilot:
 
     def __init__(self, args):
         from autopilot.services.router import GroundServices
-        from autopilot.vehicle import Vehicle
+        from autopilot.services.vehicle_edge import VehicleEdge
 
         self.args = args
         self.system_id = 1 + args.instance
@@ -74,14 +74,15 @@ class Autopilot:
             self.close_sockets()
             raise
 
-        self.vehicle = Vehicle(rate_hz=args.rate, workdir=self.workdir)
-        self.services = GroundServices(self.vehicle, system_id=self.system_id, work_dir=self.workdir,
+        self.edge = VehicleEdge.in_work_dir(self.workdir, rate_hz=args.rate)
+        self.vehicle = self.edge.vehicle
+        self.services = GroundServices(self.edge, system_id=self.system_id, work_dir=self.workdir,
                                        params=self.vehicle.params)
         if args.signing_key:
             self.services.enable_signing(read_key(args.signing_key), allow_unsigned=args.allow_unsigned)
-        self.services.mission.subscribe(self.vehicle.set_mission)
-        self.services.mission.subscribe_current(self.vehicle.set_mission_current)
-        self.vehicle.set_mission(self.services.mission.items)
+        self.services.mission.subscribe(self.edge.set_mission)
+        self.services.mission.subscribe_current(self.edge.set_mission_current)
+        self.edge.set_mission(self.services.mission.items)
         self.links = {}
         self.tlog = TlogWriter(next_log_path(self.workdir / "logs"))
         self.log_codec = new_codec(self.system_id, 1)     # splits received datagrams into frames for the log
@@ -93,9 +94,8 @@ class Autopilot:
             for link in t.links():
                 self._add_link(link)
         self.running = True
+        self.exit_code = 0
         self.t_us = 0
-        self.next_tick_us = 0
-        self.tick_us = max(1, int(1e6 / min(args.rate, MAX_STREAM_HZ)))
         self.plant_alive = False
         self.gcs_heard_wall: float | None = None
         self._gcs_hb_us: int | None = None
@@ -137,18 +137,7 @@ class Autopilot:
                 link.flush()
 
     def flush_vehicle_events(self, now_wall: float) -> None:
-        v = self.vehicle
-        out = []
-        for severity, text in v.texts:
-            out += self.services.statustext(text, severity)
-        for seq in v.current_changes:
-            out += self.services.mission_set_current(seq)
-        for seq in v.reached:
-            out += self.services.mission_item_reached(seq)
-        for command, result in v.completed:
-            out += self.services.command_complete(command, result)
-        v.texts.clear(), v.current_changes.clear(), v.reached.clear(), v.completed.clear()
-        self.send(out, now_wall)
+        self.send(self.edge.drain_events(self.services), now_wall)
 
     # ---- receiving -----------------------------------------------------------------------------
 
@@ -156,17 +145,13 @@ class Autopilot:
         for kind, m in msgs:                      # PlantLink.receive: (kind, hil sample or message)
             if kind == "HIL_SENSOR":
                 sample = m
-                if sample.t_us + 500_000 < self.plant.last_t_us:
-                    self.plant.restart()
-                    self.vehicle.plant_restarted()
                 if self._first_sample_wall is None:
                     self._first_sample_wall, self._first_sample_us = now_wall, sample.t_us
                 self.t_us = sample.t_us
                 self.plant.reply(self.vehicle.on_sensor(sample, time.perf_counter))
-                if self.t_us >= self.next_tick_us:
-                    self.next_tick_us = self.t_us + self.tick_us
+                if self.vehicle.report_due:          # the scheduler's telemetry task (at most 60 Hz)
                     # the snapshot only when a stream is due (building it costs more than the tick)
-                    snap = self.vehicle.snapshot() if self.t_us >= self.services.streams.next_due_us() else None
+                    snap = self.edge.snapshot() if self.t_us >= self.services.streams.next_due_us() else None
                     self.send(self.services.tick(self.t_us, snap, transfer_us=wall_us(now_wall)), now_wall)
                 if self.vehicle.has_events():
                     self.flush_vehicle_events(now_wall)
@@ -180,7 +165,7 @@ class Autopilot:
     def on_gcs(self, transport, sock, now_wall: float) -> None:
         received = transport.readable(sock, now_wall)
         if received:
-            self.services.snapshot = self.vehicle.snapshot()     # REQUEST_MESSAGE answers with the state now
+            self.services.snapshot = self.edge.snapshot()     # REQUEST_MESSAGE answers with the state now
         for link, data, addr in received:
             for m in parse_datagram(self.log_codec, data, stream=link.stream)[0]:
                 self.tlog.write(wall_us_epoch(), m.get_msgbuf())
@@ -208,9 +193,22 @@ class Autopilot:
 
     # ---- the loop ------------------------------------------------------------------------------
 
+    def plant_restarted(self, now_wall: float) -> None:
+        """A new plant on the port (its clock went back): the estimator, INS, alignment, calibrations,
+        scheduler and failsafes all hang on the old clock, so stop with a clear message and status 3
+        rather than fly a new helicopter with them (``minirotor sitl`` then stops the plant too)."""
+        old, new = self.plant.restarted
+        text = (f"plant restarted (its clock went back from {old / 1e6:.3f} s to {new / 1e6:.3f} s): "
+                "the autopilot stops; start it again")
+        self.send(self.services.statustext(text, 2), now_wall)      # MAV_SEVERITY_CRITICAL
+        self.flush()
+        print(f"autopilot: {text}", file=sys.stderr, flush=True)
+        self.exit_code, self.running = PLANT_RESTARTED_EXIT, False
+
     def housekeeping(self, now_wall: float) -> None:
         self.plant.announce(now_wall)
-        alive = self.plant.last_rx_wall is not None and now_wall - self.plant.last_rx_wall < PLANT_TIMEOUT_S
+        alive = (self.plant.last_rx_wall is not None
+                 and now_wall - self.plant.last_rx_wall < self.vehicle.p["FS_PLANT_TO"])
         if alive != self.plant_alive:
             self.plant_alive = alive
             self.vehicle.on_plant_link(alive)
@@ -218,14 +216,14 @@ class Autopilot:
         if not alive and now_wall - self._wall_heartbeat >= 1.0:
             # simulated time stands still: keep the ground stations' link alive on the wall clock
             self._wall_heartbeat = now_wall
-            snap = self.vehicle.snapshot()
+            snap = self.edge.snapshot()
             self.send([Outgoing(link_id, build(snap)) for link_id in self.links
                        for build in (telemetry.heartbeat, telemetry.sys_status)], now_wall)
         self.check_gcs(now_wall)
         if self.args.status and now_wall - self._status_wall >= 1.0:
             speedup = (self.t_us - self._status_sim) / 1e6 / (now_wall - self._status_wall)
             self._status_wall, self._status_sim = now_wall, self.t_us
-            print("STATUS " + self.vehicle.status_line() + f" | x{speedup:.1f} real time", flush=True)
+            print("STATUS " + self.vehicle.report.status_line() + f" | x{speedup:.1f} real time", flush=True)
 
     def check_gcs(self, now_wall: float) -> None:
         """GCS heartbeat loss: FS_GCS_TO of simulated time and at least GCS_WALL_MIN_S of wall time."""
@@ -260,6 +258,9 @@ class Autopilot:
             for key, _ in events:
                 if key.data is None:
                     self.on_plant(self.plant.receive(now), now)
+                    if self.plant.restarted:
+                        self.plant_restarted(now)
+                        break
                 else:
                     self._gcs_spoke = True
                     self.on_gcs(key.data, key.fileobj, now)
@@ -269,7 +270,7 @@ class Autopilot:
                 last_house = now
                 self.housekeeping(now)
                 self.flush()
-        return 0
+        return self.exit_code
 
     def close_sockets(self) -> None:
         for t in self.transports:

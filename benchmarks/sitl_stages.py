@@ -115,11 +115,16 @@ def instrument_autopilot(st: Stages, pre: str = "", codec_class: bool = True) ->
     st.wrap(Guidance, "update", pre + "control")
     st.wrap(vehicle.Vehicle, "on_sensor", pre + "control")        # the rest of the per-sample vehicle work
     st.wrap(vehicle.Vehicle, "on_gps", pre + "INS")
-    st.wrap(vehicle_report.Reporting, "snapshot", pre + "services+telemetry")
+    try:
+        from autopilot.services.vehicle_edge import VehicleEdge
+        st.wrap(VehicleEdge, "snapshot", pre + "services+telemetry")
+    except ImportError:                     # before the vehicle's edge (7ae2d25)
+        st.wrap(vehicle_report.Reporting, "snapshot", pre + "services+telemetry")
     st.wrap(router.GroundServices, "tick", pre + "services+telemetry")
     st.wrap(router.GroundServices, "handle", pre + "services+telemetry")
     st.wrap(router.GroundServices, "encode", pre + "encode")
-    st.wrap(process.Autopilot, "flush_vehicle_events", pre + "services+telemetry")
+    if hasattr(process.Autopilot, "flush_vehicle_events"):
+        st.wrap(process.Autopilot, "flush_vehicle_events", pre + "services+telemetry")
     del mavlink
 
 
@@ -182,8 +187,13 @@ def floor(sim_s: float = 60.0, seed: int = 1, stages: bool = True) -> dict:
     heli = Helicopter(sensors="report", seed=seed, wind=(3.0, 270.0, 1.0), rate_hz=hil.DEFAULT_RATE_HZ)
     server = HilServer(heli, new_codec(1, 25))
     with tempfile.TemporaryDirectory() as wd:
-        v = Vehicle(rate_hz=hil.DEFAULT_RATE_HZ, workdir=wd)
-        svc = GroundServices(v, system_id=1, work_dir=wd, params=v.params)
+        try:
+            from autopilot.services.vehicle_edge import VehicleEdge
+            port = VehicleEdge.in_work_dir(wd, rate_hz=hil.DEFAULT_RATE_HZ)
+            v = port.vehicle
+        except ImportError:                 # before the vehicle's edge (7ae2d25): the vehicle is the port
+            port = v = Vehicle(rate_hz=hil.DEFAULT_RATE_HZ, workdir=wd)
+        svc = GroundServices(port, system_id=1, work_dir=wd, params=v.params)
         for link in ("gcs", "api"):
             svc.add_link(link)
         hc = _hil_codec()
@@ -206,10 +216,11 @@ def floor(sim_s: float = 60.0, seed: int = 1, stages: bool = True) -> dict:
                     s = m
                     cmd = v.on_sensor(s, time.perf_counter)
                     pipeline.append(rx.actuators(cmd))
-                    if s.t_us >= next_tick:          # as autopilot.process does
+                    tick = v.report_due if hasattr(v, "report_due") else s.t_us >= next_tick
+                    if tick:                         # as autopilot.process does
                         next_tick = s.t_us + tick_us
                         due = getattr(svc.streams, "next_due_us", lambda: 0)()
-                        for o in svc.tick(s.t_us, v.snapshot() if s.t_us >= due else None):
+                        for o in svc.tick(s.t_us, port.snapshot() if s.t_us >= due else None):
                             svc.encode(o)
                 elif kind == "HIL_GPS":
                     v.on_gps(m)
@@ -217,9 +228,13 @@ def floor(sim_s: float = 60.0, seed: int = 1, stages: bool = True) -> dict:
                     v.on_truth(m)
             if not flying and v.prearm_failure() is None:
                 flying = True
-                v.arm(False)
-                v.takeoff(v.origin[2] + 30 * FT_M)
-            v.texts.clear(), v.current_changes.clear(), v.reached.clear(), v.completed.clear()
+                port.arm(False)
+                port.takeoff(port.snapshot().home_alt_amsl_m + 30 * FT_M)
+            if v.has_events():
+                if hasattr(port, "drain_events"):
+                    port.drain_events(svc)
+                else:
+                    v.texts.clear(), v.current_changes.clear(), v.reached.clear(), v.completed.clear()
         cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
         alt = v.alt_m
     samples = n
