@@ -23,6 +23,7 @@ from autopilot.io.transports import PortInUse, open_transport
 from autopilot.services import telemetry
 from autopilot.services.base import Outgoing
 from autopilot.services.tlog import TlogWriter
+from link.hil import GpsSample, SensorSample
 from link.mavlink import new_codec, parse_datagram
 from link.sitl import add_common_options, add_link_options, ports
 
@@ -142,8 +143,9 @@ class Autopilot:
     # ---- receiving -----------------------------------------------------------------------------
 
     def on_plant(self, msgs, now_wall: float) -> None:
-        for kind, m in msgs:                      # PlantLink.receive: (kind, hil sample or message)
-            if kind == "HIL_SENSOR":
+        for m in msgs:                  # PlantLink.receive: hil samples (the HIL_* frames) or pymavlink messages
+            kind = type(m)
+            if kind is SensorSample:
                 sample = m
                 if self._first_sample_wall is None:
                     self._first_sample_wall, self._first_sample_us = now_wall, sample.t_us
@@ -157,9 +159,9 @@ class Autopilot:
                     self.flush_vehicle_events(now_wall)
                 if self.args.exit_after is not None and self.t_us >= self.args.exit_after * 1e6:
                     self.running = False
-            elif kind == "HIL_GPS":
+            elif kind is GpsSample:
                 self.vehicle.on_gps(m)
-            elif kind == "SIM_STATE":
+            elif m.get_type() == "SIM_STATE":
                 self.vehicle.on_truth(m)
 
     def on_gcs(self, transport, sock, now_wall: float) -> None:

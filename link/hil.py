@@ -23,8 +23,9 @@ the trajectory depends only on the seed and the commands, never on timing.
 For ``n < 1 + latency`` the initial command (disarmed, servos centred,
 throttle 0) acts.
 
-The samples are immutable NamedTuples (several are built every sample: a
-NamedTuple costs a fifth of a frozen dataclass to make).  The bytes on the
+The per-sample samples are immutable NamedTuples (several are built every
+sample: a NamedTuple costs a fifth of a frozen dataclass to make); GpsSample
+(5 Hz) stays a frozen dataclass.  The bytes on the
 wire come from :mod:`link.hil_codec` (the encode/decode functions here build
 pymavlink messages: the reference it is tested against).
 
@@ -36,6 +37,7 @@ sends its unanswered samples there.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import NamedTuple
 
 from link import units
@@ -77,8 +79,14 @@ class SensorSample(NamedTuple):
     temperature_c: float
     fields_updated: int
 
+    time_usec = property(lambda self: self.t_us)      # read like the pymavlink message
 
-class GpsSample(NamedTuple):
+    def get_type(self) -> str:
+        return "HIL_SENSOR"
+
+
+@dataclass(frozen=True, slots=True)
+class GpsSample:
     """One HIL_GPS.  Position WGS-84, altitude AMSL, velocity NED."""
     t_us: int
     fix_type: int                  # GPS_FIX_TYPE: 0/1 none, 2 2D, 3 3D

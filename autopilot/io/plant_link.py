@@ -60,9 +60,9 @@ class PlantLink:
             pass   # plant not there (yet): the announce loop keeps trying
 
     def receive(self, now_wall: float) -> list:
-        """Drain the socket; return the new messages in order, as ``(kind, object)`` pairs
-        (:meth:`link.hil_codec.HilCodec.parse`: HIL_SENSOR a ``hil.SensorSample``, HIL_GPS a
-        ``hil.GpsSample``, SIM_STATE and anything else a pymavlink message).
+        """Drain the socket; return the new messages in order (:meth:`link.hil_codec.HilCodec.parse`:
+        HIL_SENSOR a ``hil.SensorSample``, HIL_GPS a ``hil.GpsSample``, SIM_STATE and anything else a
+        pymavlink message).
 
         Repeated samples are answered here from the cache and not returned.
         """
@@ -79,9 +79,9 @@ class PlantLink:
             self.rx_bad += bad
             if msgs:
                 self.last_rx_wall = now_wall
-            for item in msgs:
-                if item[0] == HIL_SENSOR:
-                    t = item[1].t_us
+            for kind, item in msgs:
+                if kind == HIL_SENSOR:
+                    t = item.t_us
                     if t in replies:
                         self.duplicates += 1
                         self._send(replies[t])

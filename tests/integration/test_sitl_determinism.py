@@ -10,7 +10,6 @@ import subprocess
 import sys
 
 from gcs_tools.testing import free_udp_port
-from link.mavlink import mavutil
 
 SIM_S = 8.0
 
@@ -23,11 +22,18 @@ def run(tmp_path, seed: int) -> dict[str, list[bytes]]:
            "--workdir", str(wd), "--quiet"]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
     assert "run complete" in out.stdout, out.stdout + out.stderr
-    log = mavutil.mavlink_connection(str(wd / "logs" / "0001.tlog"))
     got: dict[str, list[bytes]] = {"SIM_STATE": [], "ATTITUDE": []}
-    while (m := log.recv_match(type=list(got))) is not None:
-        got[m.get_type()].append(bytes(m.get_msgbuf()[10:-2]))     # the payload (headers carry sequence numbers)
-    log.close()
+    ids = {108: "SIM_STATE", 30: "ATTITUDE"}
+    data = (wd / "logs" / "0001.tlog").read_bytes()      # records: 8-byte time stamp, one MAVLink 2 frame
+    i = 0
+    while i + 8 + 12 <= len(data) and data[i + 8] == 0xFD:
+        f = i + 8
+        n = 12 + data[f + 1] + (13 if data[f + 2] & 1 else 0)
+        name = ids.get(data[f + 7] | data[f + 8] << 8 | data[f + 9] << 16)
+        if name:
+            got[name].append(data[f + 10:f + 10 + data[f + 1]])   # the payload (headers carry sequence numbers)
+        i = f + n
+    assert i == len(data)
     return got
 
 
