@@ -24,11 +24,13 @@ from autopilot.services import signing, telemetry
 from autopilot.services.base import Outgoing
 from autopilot.services.tlog import TlogWriter
 from link import hil
+from link.hil import GpsSample, SensorSample
 from link.mavlink import new_codec, parse_datagram
 from link.sitl import REBOOT_EXIT_CODE, add_common_options, add_link_options, ports
 
 PLANT_RESTARTED_EXIT = 3       # exit status when the plant restarted under the autopilot
 HOUSEKEEPING_S = 0.05
+GCS_FLUSH_S = 0.002            # wall seconds between ground-station flushes while samples stream in
 GCS_WALL_MIN_S = 3.0           # a GCS also has to be silent this long in wall time to count as lost
 
 
@@ -111,6 +113,8 @@ class Autopilot:
         self._status_wall = time.monotonic()
         self._status_sim = 0
         self._wall_heartbeat = 0.0
+        self._gcs_flushed = 0.0           # wall time of the last ground-station flush
+        self._gcs_spoke = False           # a ground station sent something since then
         self._first_sample_wall: float | None = None
         self._first_sample_us = 0
 
@@ -131,8 +135,14 @@ class Autopilot:
                     logged.add(id(o.msg))
                     self.tlog.write(wall_us_epoch(), o.msg.get_msgbuf())
 
-    def flush(self) -> None:
+    def flush(self, now_wall: float | None = None) -> None:
+        """Send what is queued: the plant's replies at once; the ground stations' frames at most every
+        GCS_FLUSH_S of wall time (``now_wall`` given), so at a high speed-up a datagram carries many ticks
+        of telemetry instead of one, and always when a ground station spoke (its replies go at once)."""
         self.plant.flush()
+        if now_wall is not None and not self._gcs_spoke and now_wall - self._gcs_flushed < GCS_FLUSH_S:
+            return
+        self._gcs_flushed, self._gcs_spoke = (now_wall if now_wall is not None else time.monotonic()), False
         for link in self.links.values():
             if link.outbox:
                 link.flush()
@@ -149,30 +159,34 @@ class Autopilot:
         hold = self.services.hold
         if hold.active or self.held.queue:
             msgs = self.held.gate(msgs, hold.admits)     # the script lockstep keeps later samples back
-        for m in msgs:
-            kind = m.get_type()
-            if kind == "HIL_SENSOR":
-                sample = hil.decode_sensor(m)
+        for m in msgs:                  # PlantLink.receive: hil samples (the HIL_* frames) or pymavlink messages
+            kind = type(m)
+            if kind is SensorSample:
+                sample = m
                 if self._first_sample_wall is None:
                     self._first_sample_wall, self._first_sample_us = now_wall, sample.t_us
                 self.t_us = sample.t_us
                 self.plant.reply(self.vehicle.on_sensor(sample, time.perf_counter))
                 if self.vehicle.report_due:          # the scheduler's telemetry task (at most 60 Hz)
-                    self.send(self.services.tick(self.t_us, self.edge.snapshot(), transfer_us=wall_us(now_wall)),
-                              now_wall)
+                    # the snapshot only when a stream is due (building it costs more than the tick)
+                    snap = self.edge.snapshot() if self.t_us >= self.services.streams.next_due_us() else None
+                    self.send(self.services.tick(self.t_us, snap, transfer_us=wall_us(now_wall)), now_wall)
                 if self.vehicle.has_events():
                     self.flush_vehicle_events(now_wall)
                 if self.args.exit_after is not None and self.t_us >= self.args.exit_after * 1e6:
                     self.running = False
-            elif kind == "HIL_GPS":
-                self.vehicle.on_gps(hil.decode_gps(m))
-            elif kind == "SIM_STATE":
+            elif kind is GpsSample:
+                self.vehicle.on_gps(m)
+            elif m.get_type() == "SIM_STATE":
                 self.vehicle.on_truth(m)
         if hold.active:
             self.send(self.services.hold_due(self.t_us, self.next_sample_us()), now_wall)
 
     def on_gcs(self, transport, sock, now_wall: float) -> None:
-        for link, data, addr in transport.readable(sock, now_wall):
+        received = transport.readable(sock, now_wall)
+        if received:
+            self.services.snapshot = self.edge.snapshot()     # REQUEST_MESSAGE answers with the state now
+        for link, data, addr in received:
             for m in parse_datagram(self.log_codec, data, stream=link.stream)[0]:
                 self.tlog.write(wall_us_epoch(), m.get_msgbuf())
             self.send(self.services.receive(link.link_id, data, self.t_us, addr, stream=link.stream,
@@ -269,16 +283,18 @@ class Autopilot:
         last_house = 0.0
         select = self.sel.select
         while self.running:
-            for key, _ in select(HOUSEKEEPING_S):
-                now = time.monotonic()
+            events = select(HOUSEKEEPING_S)
+            now = time.monotonic()
+            for key, _ in events:
                 if key.data is None:
                     self.on_plant(self.plant.receive(now), now)
                     if self.plant.restarted:
                         self.plant_restarted(now)
                         break
                 else:
+                    self._gcs_spoke = True
                     self.on_gcs(key.data, key.fileobj, now)
-            self.flush()
+            self.flush(now if events else None)
             now = time.monotonic()
             if now - last_house >= HOUSEKEEPING_S:
                 last_house = now

@@ -27,6 +27,7 @@ class Navigation:
         self.ins = InertialNav(InsGains.from_params(vehicle.p))    # horizontal NED position/velocity (INS_*)
         self._ins_origin: tuple[float, float, float] | None = None
         self.origin: tuple[float, float, float] | None = None   # lat, lon, alt AMSL of the NED origin (home)
+        self._geo: geo.LocalGeodetic | None = None
         self.baro_ref: float | None = None
         self._baro_acc: list[float] = []
         self._baro_sum, self._baro_n = 0.0, 0
@@ -72,7 +73,7 @@ class Navigation:
         new = self.origin is None
         if new:
             self.origin = (g.lat_deg, g.lon_deg, g.alt_m)
-        n, e, d = geo.geodetic_to_ned(g.lat_deg, g.lon_deg, g.alt_m, *self.origin)
+        n, e, d = self.local_geo().to_ned(g.lat_deg, g.lon_deg, g.alt_m)
         self.gps_ne, self.gps_d = (n, e), d
         if self._ins_origin != self.origin:           # a new NED origin (first fix, set home): start again
             self._ins_origin = self.origin
@@ -81,6 +82,14 @@ class Navigation:
             self.ins.correct(g.t_us, (n, e), g.vel_n_m_s[:2])
         self.climb_m_s = -g.vel_n_m_s[2]
         return "new origin" if new else None
+
+    def local_geo(self) -> geo.LocalGeodetic:
+        """Geodetic <-> NED about the origin: pymap3d, linearised per 100 m cube (link.geo.LocalGeodetic,
+        under 1 mm from pymap3d, a few us instead of ~400)."""
+        g = self._geo
+        if g is None or g.origin != tuple(float(v) for v in self.origin):
+            g = self._geo = geo.LocalGeodetic(*self.origin)
+        return g
 
     def set_home(self, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> None:
         self.origin = (lat_deg, lon_deg, alt_amsl_m)

@@ -15,22 +15,14 @@ from autopilot.control.controller import telemetry_selection
 from autopilot.vehicle_types import FlightMode, Health, Landed
 from link import geo
 
-GEODETIC_EVERY_US = 50_000
-
-
 class Reporter:
     def __init__(self, vehicle):
         self.v = vehicle
-        self._geodetic_cache = (None, None, None)    # (t_us // GEODETIC_EVERY_US, lat, lon)
 
     def _geodetic_of(self, n_m: float, e_m: float) -> tuple[float, float]:
-        """lat/lon of a local NED point (pymap3d), recomputed at most every GEODETIC_EVERY_US of sim time:
-        the snapshot is built at up to 60 Hz, GLOBAL_POSITION_INT goes out at 5 Hz."""
-        slot = self.v.t_us // GEODETIC_EVERY_US
-        if self._geodetic_cache[0] != slot:
-            lat, lon, _ = geo.ned_to_geodetic(n_m, e_m, 0.0, *self.v.origin)
-            self._geodetic_cache = (slot, lat, lon)
-        return self._geodetic_cache[1], self._geodetic_cache[2]
+        """lat/lon of a local NED point (pymap3d, linearised per 100 m cube: link.geo.LocalGeodetic)."""
+        lat, lon, _ = self.v.nav.local_geo().to_geodetic(n_m, e_m, 0.0)
+        return lat, lon
 
     def landed(self) -> Landed:
         v = self.v
