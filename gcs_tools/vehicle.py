@@ -49,9 +49,9 @@ GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER
 class _Subscription:
     """Messages of some types, queued by the reader thread for one waiting caller."""
 
-    def __init__(self, types: Iterable[str]):
+    def __init__(self, types: Iterable[str], maxlen: int | None = None):
         self.types = frozenset(types)
-        self.queue: collections.deque = collections.deque()
+        self.queue: collections.deque = collections.deque(maxlen=maxlen)
 
 
 class Vehicle(Operations, TelemetryView):
@@ -300,6 +300,25 @@ class Vehicle(Operations, TelemetryView):
         finally:
             with self._cond:
                 self._subs.remove(sub)
+
+    @contextmanager
+    def listen(self, *types: str, maxlen: int = 10000):
+        """Queue every later message of ``types`` (oldest dropped past ``maxlen``); take them with :meth:`drain`."""
+        sub = _Subscription(types, maxlen)
+        with self._cond:
+            self._subs.append(sub)
+        try:
+            yield sub
+        finally:
+            with self._cond:
+                self._subs.remove(sub)
+
+    def drain(self, sub: _Subscription) -> list:
+        """Every message queued for a :meth:`listen` subscription since the last drain, oldest first."""
+        with self._cond:
+            out = list(sub.queue)
+            sub.queue.clear()
+        return out
 
     def _next(self, sub: _Subscription, timeout_s: float, match: Callable | None = None):
         """Next queued message of ``sub`` satisfying ``match`` within ``timeout_s`` wall, or None."""

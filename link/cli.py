@@ -15,6 +15,7 @@ COMMANDS = {
     "gcs": ("gcs_tools.cli", "scripted ground station: params, missions, commands, watch, record, plot"),
     "study": ("autopilot.study.cli", "the report's estimator study (Figs. 1-10)"),
     "demo": ("gcs_tools.demo", "headless demonstrations (report-flight)"),
+    "gui": ("gcs_tools.gui.cli", "the report's ground-station GUI as a local web page (browser)"),
 }
 
 
