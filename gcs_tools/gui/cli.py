@@ -78,7 +78,7 @@ def main(argv: list[str] | None = None, prog: str = "minirotor gui") -> int:
     print(f"minirotor gui: listening on {url} (vehicle link {args.connect})", flush=True)
     if token:
         print(f"minirotor gui: token {token} (needed on every request; the link above carries it)", flush=True)
-    config = uvicorn.Config(app, log_level="warning", ws="websockets", lifespan="on")
+    config = uvicorn.Config(app, log_level="warning", ws="websockets-sansio", lifespan="on")
     server = uvicorn.Server(config)
     try:
         asyncio.run(server.serve(sockets=[sock]))

@@ -13,7 +13,8 @@ const f = (v, nd = 1) => (v === null || v === undefined) ? "-" : Number(v).toFix
 const SEVERITY = ["EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG"];
 
 // test and measurement hooks (tests/gui): when the page became usable, what was shown when
-const metrics = window.__gui = {t_ready_ms: null, frames_rx: 0, renders: 0, plot_frames: 0, shown: [], ws_opens: 0};
+const metrics = window.__gui = {t_ready_ms: null, t_module_ms: performance.now(), t_ws_open_ms: null,
+                                t_hello_ms: null, frames_rx: 0, renders: 0, plot_frames: 0, shown: [], ws_opens: 0};
 
 const plots = new Plots(document);
 const params = new Params(document);
@@ -23,7 +24,7 @@ let state = null, dirty = false, lastShownAtt = null, helloSeen = false;
 
 function connect() {
   const ws = new WebSocket(wsUrl());
-  ws.onopen = () => { metrics.ws_opens++; setServerLink(true); };
+  ws.onopen = () => { metrics.ws_opens++; metrics.t_ws_open_ms ??= performance.now(); setServerLink(true); };
   ws.onmessage = ev => handle(JSON.parse(ev.data));
   ws.onclose = () => { setServerLink(false); setTimeout(connect, 1000); };
   ws.onerror = () => {};
@@ -45,6 +46,7 @@ function handle(m) {
       $("#statustext").innerHTML = "";
       (m.statustexts || []).forEach(addText);
       helloSeen = true;
+      metrics.t_hello_ms ??= performance.now();
       break;
     case "frame":
       metrics.frames_rx++;

@@ -1,0 +1,145 @@
+"""Browser tests of ``minirotor gui``: Playwright drives the system Chromium against real processes.
+
+One real ``minirotor sitl`` (lockstep at 1x: the page's speed is measured
+against real time) with three ground links: the harness's gcs_tools Vehicle,
+the GUI (a real ``minirotor gui`` process), and an independent raw-pymavlink
+client (:mod:`tests.gui.mavclient`) that checks what the page did.
+
+Chromium: ``/usr/bin/chromium`` (Debian's package; ``make test`` installs it
+when missing) or ``$MINIROTOR_CHROMIUM``.  Without it, or without Playwright,
+the browser tests skip, except under ``CI=true``, where they fail.
+Screenshots go to ``out/gui-tests/``; the figures measured here are printed
+in the terminal summary.
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gcs_tools.testing import end_processes, free_udp_port, sitl
+
+ROOT = Path(__file__).resolve().parents[2]
+ARTIFACTS = ROOT / "out" / "gui-tests"
+REPORT: list[str] = []          # lines for the terminal summary
+
+
+def report(line: str) -> None:
+    REPORT.append(line)
+    print(line)
+
+
+def pytest_terminal_summary(terminalreporter):
+    if REPORT:
+        terminalreporter.section("minirotor gui: measured in the browser")
+        for line in REPORT:
+            terminalreporter.write_line(line)
+
+
+def _need(what: str):
+    if os.environ.get("CI", "").lower() == "true":
+        pytest.fail(f"{what} (CI=true: the browser tests never skip; `make test` installs Chromium)")
+    pytest.skip(what)
+
+
+@pytest.fixture(scope="session")
+def chromium_path() -> str:
+    path = os.environ.get("MINIROTOR_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
+    if not os.path.exists(path):
+        _need(f"no Chromium at {path} (apt-get install chromium)")
+    return path
+
+
+@pytest.fixture(scope="session")
+def browser(chromium_path):
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _need("playwright is not installed (pip install -e '.[test]')")
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=chromium_path, headless=True,
+                               args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
+        yield b
+        b.close()
+
+
+def start_gui(connect_url: str, *extra: str, timeout_s: float = 20.0):
+    """A real ``minirotor gui`` process on a free port; returns (Popen, page URL)."""
+    cmd = [sys.executable, "-u", "-m", "link.cli", "gui", "--connect", connect_url, "--http", "127.0.0.1:0", *extra]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=str(ROOT))
+    deadline = time.monotonic() + timeout_s
+    lines = []
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        m = re.search(r"listening on (http://\S+)", line)
+        if m:
+            return proc, m.group(1)
+    end_processes([proc])
+    raise AssertionError("minirotor gui did not start:\n" + "".join(lines))
+
+
+class Rig:
+    """The vehicle (harness link), the GUI process and its URL, the independent client."""
+
+    def __init__(self, v, gui, url, client):
+        self.v, self.gui, self.url, self.client = v, gui, url, client
+        self.base = url.split("?")[0]
+
+
+@pytest.fixture(scope="module")
+def rig(browser):
+    from .mavclient import MavClient
+
+    gui_port, client_port = free_udp_port(), free_udp_port()
+    client = MavClient(client_port)
+    try:
+        with sitl(speedup=1.0, seed=3, extra_args=["--gcs", f"udpout:127.0.0.1:{gui_port}",
+                                                   "--gcs", f"udpout:127.0.0.1:{client_port}"]) as v:
+            gui, url = start_gui(f"udpin:127.0.0.1:{gui_port}")
+            try:
+                client.wait_connected()
+                yield Rig(v, gui, url, client)
+            finally:
+                end_processes([gui])
+    finally:
+        client.close()
+
+
+@pytest.fixture
+def page_of(browser):
+    """Open pages that collect their console errors; every one is closed afterwards."""
+    pages = []
+
+    def open_page(url: str, viewport=(1400, 1000)):
+        ctx = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]})
+        page = ctx.new_page()
+        page.errors = []
+        page.on("console", lambda m: page.errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: page.errors.append(str(e)))
+        t0 = time.monotonic()
+        page.goto(url)
+        page.wait_for_selector('body[data-ready="1"]', timeout=15000)
+        page.ready_s = time.monotonic() - t0
+        pages.append(ctx)
+        return page
+
+    yield open_page
+    for ctx in pages:
+        ctx.close()
+
+
+def shot(page, name: str) -> Path:
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    path = ARTIFACTS / name
+    page.screenshot(path=str(path), full_page=True)
+    report(f"screenshot: {path}")
+    return path
