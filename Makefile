@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 ARGS   ?=
 
-.PHONY: sitl test bench study clean
+.PHONY: sitl test bench study clean chromium
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,8 +16,22 @@ $(STAMP): pyproject.toml
 sitl: $(STAMP)
 	$(VENV)/bin/minirotor sitl $(ARGS)
 
-test: $(STAMP)
+test: $(STAMP) chromium
 	$(PY) -m pytest -q $(ARGS)
+
+# The browser tests (tests/gui) drive Debian's Chromium: Playwright cannot download a browser here.
+chromium:
+	@if [ -x /usr/bin/chromium ] || [ -n "$$MINIROTOR_CHROMIUM" ]; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	  echo "make: installing chromium for the browser tests (apt-get install -y chromium)"; \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null 2>&1 || \
+	  { DEBIAN_FRONTEND=noninteractive apt-get update -q >/dev/null 2>&1 && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null 2>&1; } || \
+	  echo "make: apt-get could not install chromium: the browser tests will skip (and fail under CI=true)"; \
+	else \
+	  echo "make: no /usr/bin/chromium, and installing it needs root and apt-get: run 'sudo apt-get install chromium'" \
+	       "or set MINIROTOR_CHROMIUM=/path/to/chromium; the browser tests will skip (and fail under CI=true)"; \
+	fi
 
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(PY) $$b || exit 1; done
