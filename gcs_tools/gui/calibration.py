@@ -38,11 +38,13 @@ class CalibrationTracker:
         self._yaw_prev = None
         self._turned_deg = 0.0
         self._in_air = False
+        self._worded = False
 
     def start(self, kind: str, t_sim: float | None, yaw_rad: float | None, in_air: bool) -> None:
         self.kind, self.state, self.progress = kind, "running", 0.0
         self.text = "sent"
         self._t0, self._yaw_prev, self._turned_deg, self._in_air = t_sim, yaw_rad, 0.0, in_air
+        self._worded = False
 
     def command_result(self, ok: bool, text: str | None) -> None:
         """The COMMAND_ACK (final for the magnetometer; the first for the others)."""
@@ -66,15 +68,18 @@ class CalibrationTracker:
             self.progress = min(1.0, self._turned_deg / goal)
 
     def on_statustext(self, text: str) -> None:
-        if self.state != "running" or self.kind is None:
+        # the result's words may come just after the final COMMAND_ACK: still taken then
+        if self.kind is None or not (self.state == "running" or (self.state == "done" and not self._worded)):
             return
         low = text.lower()
         ok, bad = RESULTS[self.kind]
+        if any(low.startswith(p) for p in ok + bad):
+            self._worded = True
         if any(low.startswith(p) for p in ok):
             self.state, self.text, self.progress = "done", text, 1.0
         elif any(low.startswith(p) for p in bad):
             self.state, self.text = "failed", text
-        elif self.kind in low or low.startswith("calibration spin"):
+        elif self.state == "running" and (self.kind in low or low.startswith("calibration spin")):
             self.text = text                  # the vehicle's own progress words
 
     def as_dict(self) -> dict | None:

@@ -14,16 +14,14 @@ in the terminal summary.
 from __future__ import annotations
 
 import os
-import re
 import shutil
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
-from gcs_tools.testing import end_processes, free_udp_port, sitl
+from gcs_tools.gui.testing import gui_process
+from gcs_tools.testing import free_udp_port, sitl
 
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "out" / "gui-tests"
@@ -69,29 +67,11 @@ def browser(chromium_path):
         b.close()
 
 
-def start_gui(connect_url: str, *extra: str, timeout_s: float = 20.0):
-    """A real ``minirotor gui`` process on a free port; returns (Popen, page URL)."""
-    cmd = [sys.executable, "-u", "-m", "link.cli", "gui", "--connect", connect_url, "--http", "127.0.0.1:0", *extra]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=str(ROOT))
-    deadline = time.monotonic() + timeout_s
-    lines = []
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        if not line:
-            break
-        lines.append(line)
-        m = re.search(r"listening on (http://\S+)", line)
-        if m:
-            return proc, m.group(1)
-    end_processes([proc])
-    raise AssertionError("minirotor gui did not start:\n" + "".join(lines))
-
-
 class Rig:
     """The vehicle (harness link), the GUI process and its URL, the independent client."""
 
-    def __init__(self, v, gui, url, client):
-        self.v, self.gui, self.url, self.client = v, gui, url, client
+    def __init__(self, v, url, client):
+        self.v, self.url, self.client = v, url, client
         self.base = url.split("?")[0]
 
 
@@ -104,12 +84,9 @@ def rig(browser):
     try:
         with sitl(speedup=1.0, seed=3, extra_args=["--gcs", f"udpout:127.0.0.1:{gui_port}",
                                                    "--gcs", f"udpout:127.0.0.1:{client_port}"]) as v:
-            gui, url = start_gui(f"udpin:127.0.0.1:{gui_port}")
-            try:
+            with gui_process(f"udpin:127.0.0.1:{gui_port}") as url:
                 client.wait_connected()
-                yield Rig(v, gui, url, client)
-            finally:
-                end_processes([gui])
+                yield Rig(v, url, client)
     finally:
         client.close()
 

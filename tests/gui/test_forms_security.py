@@ -167,3 +167,23 @@ def test_guard_with_a_token():
 def test_loopback_names():
     assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
     assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.5") and not is_loopback("example.org")
+
+
+def test_calibration_tracker_takes_the_words_after_the_ack():
+    from gcs_tools.gui.calibration import CalibrationTracker
+    c = CalibrationTracker()
+    c.start("mag", 10.0, 0.0, in_air=True)
+    for i in range(1, 41):                       # 400 deg in 10 deg steps
+        c.on_attitude(10.0 + i * 0.33, math.radians((10.0 * i + 180.0) % 360.0 - 180.0))
+    assert c.as_dict()["progress"] == 1.0 and c.state == "running"
+    c.command_result(True, "accepted")
+    assert c.state == "done"
+    c.on_statustext("mag calibration done: offset +0.010 -0.020 +0.000 G")
+    assert c.text.startswith("mag calibration done")
+    c.on_statustext("gyro calibrated: bias 0 0 0 deg/s")          # another calibration's words: not ours
+    assert c.text.startswith("mag calibration done")
+    c.start("gyro", 20.0, 0.0, in_air=False)
+    c.on_attitude(21.0, 0.0)
+    assert c.as_dict()["progress"] == 0.5
+    c.on_statustext("gyro calibration failed: the vehicle moved (3.00 deg/s)")
+    assert c.state == "failed"
