@@ -17,9 +17,9 @@ class TimePlot {
     this.cols = cols;
     this.data = [[], ...cols.map(() => [])];
     const opts = {
-      title, width, height: 150, legend: {live: false},
+      title, width, height: 118, legend: {show: false},
       scales: {x: {time: false}},
-      axes: [{label: "t (s, simulated)", size: 30}, {size: 45}],
+      axes: [{size: 24}, {size: 45}],
       series: [{label: "t"}, ...labels.map((l, i) => series(l, colors[i], i === 1 ? [6, 3] : null))],
       cursor: {show: false},
     };
