@@ -71,11 +71,11 @@ def test_latency_and_frame_rate_measured(rig, page_of):
     rig.client.stream(mavlink.MAVLINK_MSG_ID_ATTITUDE, 120.0)    # every tick: whatever the page shows, it has it
     rig.v.wait_sim_s(1.0)
     m0 = page.evaluate("({p: window.__gui.plot_frames, r: window.__gui.renders, n: window.__gui.shown.length, "
-                       "f: window.__gui.frames_rx})")
+                       "f: window.__gui.frames_rx, ms: window.__gui.render_ms})")
     w0 = time.monotonic()
     rig.v.wait_sim_s(5.0)
     m1 = page.evaluate("({p: window.__gui.plot_frames, r: window.__gui.renders, shown: window.__gui.shown, "
-                       "f: window.__gui.frames_rx})")
+                       "f: window.__gui.frames_rx, ms: window.__gui.render_ms})")
     wall = time.monotonic() - w0
     fps = (m1["p"] - m0["p"]) / wall
     arrivals = rig.client.attitude_wall
@@ -87,7 +87,8 @@ def test_latency_and_frame_rate_measured(rig, page_of):
            f"{statistics.median(lat_ms):.0f} ms, 95 % {p95:.0f} ms, max {lat_ms[-1]:.0f} ms over {len(lat_ms)} "
            f"messages (target 200 ms)")
     report(f"plots: {fps:.1f} frames/s with the SITL at 1x over {wall:.1f} s (target 20); frames received "
-           f"{(m1['f'] - m0['f']) / wall:.1f}/s, page renders {(m1['r'] - m0['r']) / wall:.1f}/s; "
+           f"{(m1['f'] - m0['f']) / wall:.1f}/s, page renders {(m1['r'] - m0['r']) / wall:.1f}/s taking "
+           f"{(m1['ms'] - m0['ms']) / max(1, m1['r'] - m0['r']):.1f} ms each; "
            f"{os.getloadavg()[0]:.1f} load average on {os.cpu_count()} cores")
 
 

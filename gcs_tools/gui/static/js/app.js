@@ -14,7 +14,8 @@ const SEVERITY = ["EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE"
 
 // test and measurement hooks (tests/gui): when the page became usable, what was shown when
 const metrics = window.__gui = {t_ready_ms: null, t_module_ms: performance.now(), t_ws_open_ms: null,
-                                t_hello_ms: null, frames_rx: 0, renders: 0, plot_frames: 0, shown: [], ws_opens: 0};
+                                t_hello_ms: null, frames_rx: 0, renders: 0, plot_frames: 0, shown: [], ws_opens: 0,
+                                render_ms: 0};
 
 const plots = new Plots(document);
 const params = new Params(document);
@@ -75,6 +76,7 @@ function render() {
   requestAnimationFrame(render);
   if (!dirty || !state) return;
   dirty = false;
+  const t0 = performance.now();
   const s = state;
   metrics.renders++;
   const L = s.link || {status: "waiting"};
@@ -131,6 +133,7 @@ function render() {
   controls.update(s);
   drawAttitude($("#adi"), a, s.sp);
   if (plots.draw(s)) metrics.plot_frames = plots.frames;
+  metrics.render_ms += performance.now() - t0;
   if (helloSeen && metrics.t_ready_ms === null) {
     metrics.t_ready_ms = performance.now();
     document.body.dataset.ready = "1";
