@@ -3,7 +3,7 @@
 | route | |
 |---|---|
 | ``GET /`` | the page (``static/index.html``; the token, when one is needed, goes into a meta tag and a cookie) |
-| ``GET /static/...`` | the page's JavaScript, CSS and uPlot, shipped in the package |
+| ``GET /static/...`` | the page's JavaScript, CSS and uPlot, shipped in the package (held in memory) |
 | ``WS /ws`` | server -> page: ``hello``, then frames ~30/s and events (``param``, ``params``, ``mission``, ``statustext``) |
 | ``GET /api/params``, ``POST /api/params/{name}`` ``{"value": x}`` | the parameter list; a PARAM_SET whose answer carries the echo |
 | ``GET /api/mission[?refresh=1]``, ``PUT /api/mission`` ``{"items": [...]}`` | the vehicle's mission; an upload (in flight too) |
@@ -25,8 +25,7 @@ import anyio
 from starlette.applications import Starlette
 from starlette.requests import Request
 from starlette.responses import HTMLResponse, JSONResponse, Response
-from starlette.routing import Mount, Route, WebSocketRoute
-from starlette.staticfiles import StaticFiles
+from starlette.routing import Route, WebSocketRoute
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from ..errors import GcsError, NoVehicle
@@ -71,10 +70,23 @@ class Hub:
             q.put_nowait(text)
 
 
+MEDIA = {".js": "text/javascript", ".css": "text/css", ".html": "text/html", ".txt": "text/plain"}
+
+
+def static_files() -> dict[str, tuple[bytes, str]]:
+    """Every file under ``static/`` in memory, by its path there: a few hundred kB, served without a thread hop."""
+    out = {}
+    for path in STATIC.rglob("*"):
+        if path.is_file():
+            out[path.relative_to(STATIC).as_posix()] = (path.read_bytes(), MEDIA.get(path.suffix, "text/plain"))
+    return out
+
+
 def create_app(bridge: Bridge, *, token: str | None = None, allowed_hosts: frozenset[str] | None = None,
                frame_period_s: float = FRAME_PERIOD_S) -> Guard:
     hub = Hub()
     index_html = (STATIC / "index.html").read_text()
+    files = static_files()
 
     async def broadcast():
         while True:
@@ -98,6 +110,12 @@ def create_app(bridge: Bridge, *, token: str | None = None, allowed_hosts: froze
         if token is not None:
             resp.set_cookie(TOKEN_COOKIE, token, httponly=True, samesite="strict")
         return resp
+
+    async def static(request: Request):
+        f = files.get(request.path_params["path"])
+        if f is None:
+            return JSONResponse({"ok": False, "error": "not found"}, status_code=404)
+        return Response(f[0], media_type=f[1], headers={"cache-control": "no-cache"})
 
     async def run(fn, *args):
         """A blocking gcs_tools call in a worker thread, its failure as a JSON answer."""
@@ -187,7 +205,7 @@ def create_app(bridge: Bridge, *, token: str | None = None, allowed_hosts: froze
         Route("/api/mission", put_mission, methods=["PUT"]),
         Route("/api/command/{action}", command, methods=["POST"]),
         WebSocketRoute("/ws", ws),
-        Mount("/static", app=StaticFiles(directory=STATIC), name="static"),
+        Route("/static/{path:path}", static),
     ]
     app = Starlette(routes=routes, lifespan=lifespan)
     guard = Guard(app, token=token, allowed_hosts=allowed_hosts)

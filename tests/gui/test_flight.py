@@ -25,7 +25,10 @@ def test_a_flight_from_the_page(browser, page_of):
         page.wait_for_function("document.querySelector('[data-field=armed]').textContent == 'ARMED'", timeout=15000)
         page.fill('#takeoff-form input[name="alt_ft"]', "30")
         page.click('[data-action="takeoff"]')
-        v.wait_altitude(ALT_M, tol_m=1.0, timeout_sim_s=90)
+        try:
+            v.wait_altitude(ALT_M, tol_m=1.0, timeout_sim_s=90)
+        except Exception as e:
+            raise AssertionError(f"{e}; the vehicle said: {[s.text for s in v.statustexts]}") from None
         v.wait_sim_s(3.0)
         assert "spins 400" in _text(page, "#cal-guide")        # the guidance knows it is hovering
         page.click('[data-action="calibrate-mag"]')

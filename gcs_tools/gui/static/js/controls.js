@@ -22,8 +22,11 @@ export class Controls {
       catch (err) { this.error.textContent = err.message + " (nothing sent)"; return; }
       this.send("takeoff", {alt_ft: alt});
     });
+    this.modeChosen = false;               // the select follows the vehicle's mode until the user picks one
+    this.modeSelect.addEventListener("change", () => { this.modeChosen = true; });
     root.querySelector("#mode-form").addEventListener("submit", e => {
       e.preventDefault();
+      this.modeChosen = false;
       this.send("mode", {mode: this.modeSelect.value});
     });
   }
@@ -39,6 +42,8 @@ export class Controls {
   }
   // the calibration panel: what to do now, and how far it has gone
   update(s) {
+    if (!this.modeChosen && s.mode && this.modeSelect.value !== s.mode &&
+        [...this.modeSelect.options].some(o => o.value === s.mode)) this.modeSelect.value = s.mode;
     const inAir = s.landed === "in air";
     const hover = inAir && (s.mode === "POSCTL" || s.mode === "AUTO.LOITER");
     let g = "Gyro and level: disarmed and standing still (2 s). ";
