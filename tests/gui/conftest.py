@@ -91,26 +91,40 @@ def rig(browser):
         client.close()
 
 
+def open_page(browser, url: str, viewport=(1400, 1000)):
+    """A page in a fresh browser context that collects its console errors; ``ready_s`` = navigation to usable."""
+    ctx = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]})
+    page = ctx.new_page()
+    page.errors = []
+    page.on("console", lambda m: page.errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: page.errors.append(str(e)))
+    t0 = time.monotonic()
+    page.goto(url)
+    page.wait_for_selector('body[data-ready="1"]', timeout=15000)
+    page.ready_s = time.monotonic() - t0
+    return ctx, page
+
+
+@pytest.fixture(scope="module")
+def page(rig, browser):
+    """One page for the module's tests that need only one (each test opening its own costs seconds)."""
+    ctx, page = open_page(browser, rig.url)
+    yield page
+    ctx.close()
+
+
 @pytest.fixture
 def page_of(browser):
-    """Open pages that collect their console errors; every one is closed afterwards."""
-    pages = []
+    """Open more pages; every one is closed afterwards."""
+    contexts = []
 
-    def open_page(url: str, viewport=(1400, 1000)):
-        ctx = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]})
-        page = ctx.new_page()
-        page.errors = []
-        page.on("console", lambda m: page.errors.append(m.text) if m.type == "error" else None)
-        page.on("pageerror", lambda e: page.errors.append(str(e)))
-        t0 = time.monotonic()
-        page.goto(url)
-        page.wait_for_selector('body[data-ready="1"]', timeout=15000)
-        page.ready_s = time.monotonic() - t0
-        pages.append(ctx)
+    def opener(url: str, viewport=(1400, 1000)):
+        ctx, page = open_page(browser, url, viewport)
+        contexts.append(ctx)
         return page
 
-    yield open_page
-    for ctx in pages:
+    yield opener
+    for ctx in contexts:
         ctx.close()
 
 

@@ -27,8 +27,7 @@ def _text(page, sel):
     return page.locator(sel).first.inner_text().strip()
 
 
-def test_page_loads_clean_and_is_interactive(rig, page_of):
-    page = page_of(rig.url)
+def test_page_loads_clean_and_is_interactive(rig, page):
     m = page.evaluate("window.__gui")
     report(f"time to interactive: {page.ready_s * 1000:.0f} ms from navigation to usable (wall); on the page's "
            f"clock: scripts run {m['t_module_ms']:.0f} ms, WebSocket open {m['t_ws_open_ms']:.0f} ms, "
@@ -43,8 +42,7 @@ def test_page_loads_clean_and_is_interactive(rig, page_of):
     shot(page, "page-on-ground.png")
 
 
-def test_live_values_move(rig, page_of):
-    page = page_of(rig.url)
+def test_live_values_move(rig, page):
     page.wait_for_function("document.querySelector('[data-field=gps]').textContent.includes('fix')", timeout=10000)
     seen, gyro, t_sim = set(), set(), []
     for _ in range(8):
@@ -64,10 +62,9 @@ def test_live_values_move(rig, page_of):
     assert page.errors == []
 
 
-def test_latency_and_frame_rate_measured(rig, page_of):
+def test_latency_and_frame_rate_measured(rig, page):
     """Telemetry to screen: the wall time an ATTITUDE reached the independent client against the wall time
     the page showed the same message (same machine, same clock).  Plot redraws per second."""
-    page = page_of(rig.url)
     rig.client.stream(mavlink.MAVLINK_MSG_ID_ATTITUDE, 120.0)    # every tick: whatever the page shows, it has it
     rig.v.wait_sim_s(1.0)
     m0 = page.evaluate("({p: window.__gui.plot_frames, r: window.__gui.renders, n: window.__gui.shown.length, "
@@ -92,8 +89,7 @@ def test_latency_and_frame_rate_measured(rig, page_of):
            f"{os.getloadavg()[0]:.1f} load average on {os.cpu_count()} cores")
 
 
-def test_gain_edit_round_trips(rig, page_of):
-    page = page_of(rig.url)
+def test_gain_edit_round_trips(rig, page):
     row = page.locator('[data-param="ATT_KP"]')
     row.wait_for(timeout=15000)
     old = rig.client.param("ATT_KP")
@@ -114,10 +110,13 @@ def test_gain_edit_round_trips(rig, page_of):
     page.wait_for_function(ECHO_IS % ("ATT_KP", old), timeout=3000)
 
 
-def test_bad_values_send_nothing_and_say_why(rig, page_of):
-    page = page_of(rig.url)
+def test_bad_values_send_nothing_and_say_why(rig, page):
     sent = []
-    page.on("request", lambda r: sent.append(r.url) if "/api/" in r.url and r.method != "GET" else None)
+
+    def note(r):
+        if "/api/" in r.url and r.method != "GET":
+            sent.append(r.url)
+    page.on("request", note)
     row = page.locator('[data-param="ATT_KD"]')
     row.wait_for(timeout=15000)
     before = rig.client.param("ATT_KD")
@@ -135,12 +134,12 @@ def test_bad_values_send_nothing_and_say_why(rig, page_of):
     page.locator("#mission tbody tr .alt").last.fill("-3")
     page.click('[data-action="upload-mission"]')
     assert "outside" in _text(page, "#mission-error")
+    page.remove_listener("request", note)
     assert sent == [], sent
     assert rig.client.param("ATT_KD") == before
 
 
-def test_waypoint_upload_changes_the_vehicles_mission(rig, page_of):
-    page = page_of(rig.url)
+def test_waypoint_upload_changes_the_vehicles_mission(rig, page):
     page.locator("#mission tbody tr .del").evaluate_all("els => els.forEach(e => e.click())")
     for n_ft, e_ft, hold in ((50, 20, 5), (-30, 40, 0)):
         page.click("#mission-add")
@@ -163,8 +162,7 @@ def test_waypoint_upload_changes_the_vehicles_mission(rig, page_of):
     assert page.locator("#mission tbody tr").count() == 2      # the table shows what was read back
 
 
-def test_arm_and_disarm_from_the_page(rig, page_of):
-    page = page_of(rig.url)
+def test_arm_and_disarm_from_the_page(rig, page):
     rig.v.wait_armable(60)
     page.click('[data-action="arm"]')
     page.wait_for_function("document.querySelector('[data-field=armed]').textContent == 'ARMED'", timeout=10000)
@@ -174,8 +172,19 @@ def test_arm_and_disarm_from_the_page(rig, page_of):
     assert rig.client.wait(lambda m: m.get_type() == "HEARTBEAT" and not m.base_mode & 128, 3.0) is not None
 
 
-def test_gyro_and_level_calibration_from_the_page(rig, page_of):
-    page = page_of(rig.url)
+def test_mode_from_the_page(rig, page):
+    start = rig.v.mode
+    want = "ALTCTL" if start != "ALTCTL" else "POSCTL"
+    page.select_option("#mode-select", want)
+    page.click('[data-action="mode"]')
+    page.wait_for_function(f"document.querySelector('[data-field=mode]').textContent == '{want}'", timeout=10000)
+    assert rig.v.mode == want
+    page.select_option("#mode-select", start)
+    page.click('[data-action="mode"]')
+    page.wait_for_function(f"document.querySelector('[data-field=mode]').textContent == '{start}'", timeout=10000)
+
+
+def test_gyro_and_level_calibration_from_the_page(rig, page):
     page.click('[data-action="calibrate-gyro"]')
     page.wait_for_function("document.querySelector('#cal-state').dataset.state == 'done'", timeout=15000)
     assert "gyro calibrated" in _text(page, "#cal-state")
@@ -237,9 +246,8 @@ def test_two_pages_at_once(rig, page_of):
     assert a.errors == [] and b.errors == []
 
 
-def test_link_loss_is_shown_and_recovered(rig, page_of):
+def test_link_loss_is_shown_and_recovered(rig, page):
     """Pause the simulator's processes (SIGSTOP, by PID): the page says the link is lost; resume: it is back."""
-    page = page_of(rig.url)
     procs = rig.v.processes.procs
     pids = [p.pid for p in procs] + [pid for p in procs for pid, _ in descendants(p.pid)]
     for pid in pids:
