@@ -31,6 +31,14 @@ def parse_http(text: str) -> tuple[str, int]:
     return host.strip("[]"), p
 
 
+def token_for(host: str, given: str | None) -> str | None:
+    """The token requests must carry: ``given``; else none on loopback; else a random one (printed at start)."""
+    from .security import is_loopback
+    if given:
+        return given
+    return None if is_loopback(host) else secrets.token_urlsafe(18)
+
+
 def build_parser(prog: str = "minirotor gui") -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog=prog, description="The ground-station GUI (live sensors, calibration, "
                                  "gains, waypoints) as a local web page, spoken to the vehicle over MAVLink.")
@@ -54,7 +62,7 @@ def main(argv: list[str] | None = None, prog: str = "minirotor gui") -> int:
 
     host, port = args.http
     loopback = is_loopback(host)
-    token = args.token if args.token else (None if loopback else secrets.token_urlsafe(18))
+    token = token_for(host, args.token)
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)

@@ -187,3 +187,26 @@ def test_calibration_tracker_takes_the_words_after_the_ack():
     assert c.as_dict()["progress"] == 0.5
     c.on_statustext("gyro calibration failed: the vehicle moved (3.00 deg/s)")
     assert c.state == "failed"
+
+
+def test_a_non_loopback_http_gets_a_token():
+    from gcs_tools.gui.cli import parse_http, token_for
+    assert token_for("127.0.0.1", None) is None and token_for("localhost", None) is None
+    t1, t2 = token_for("0.0.0.0", None), token_for("192.168.1.5", None)
+    assert t1 and t2 and t1 != t2 and len(t1) >= 20
+    assert token_for("127.0.0.1", "mine") == "mine"
+    assert parse_http("127.0.0.1:0") == ("127.0.0.1", 0) and parse_http("[::1]:8080") == ("::1", 8080)
+    for bad in ("8080", "host:x", "h:70000"):
+        with pytest.raises(Exception):
+            parse_http(bad)
+
+
+def test_the_command_refuses_a_port_in_use(capsys):
+    import socket
+    from gcs_tools.gui.cli import main
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        assert main(["--http", f"127.0.0.1:{port}", "--connect", "udpin:127.0.0.1:0"]) == 2
+    assert f"cannot listen on 127.0.0.1:{port}" in capsys.readouterr().err
