@@ -16,6 +16,7 @@ import threading
 import time
 
 from link.mavlink import mavlink
+from link.units import FT_M
 
 from ..errors import GcsError, NoVehicle, Timeout
 from ..vehicle import Vehicle
@@ -212,7 +213,7 @@ class Bridge:
         elif action == "disarm":
             v.disarm(force=bool(body.get("force")))
         elif action == "takeoff":
-            v.takeoff(forms.number("takeoff_ft", body.get("alt_ft")) * 0.3048)
+            v.takeoff(forms.number("takeoff_ft", body.get("alt_ft")) * FT_M)
         elif action == "land":
             v.land()
         elif action == "rtl":
