@@ -37,6 +37,10 @@ from .security import TOKEN_COOKIE, Guard
 STATIC = Path(__file__).parent / "static"
 FRAME_PERIOD_S = 1.0 / 30.0
 CLIENT_QUEUE = 64
+# the page runs only its own scripts and cannot be framed by another site (clickjacking an Arm button)
+PAGE_HEADERS = {"cache-control": "no-store", "x-frame-options": "DENY", "x-content-type-options": "nosniff",
+                "content-security-policy": "default-src 'self'; connect-src 'self'; img-src 'self' data:; "
+                                           "style-src 'self' 'unsafe-inline'; frame-ancestors 'none'"}
 
 
 def _sanitize(x):
@@ -106,7 +110,7 @@ def create_app(bridge: Bridge, *, token: str | None = None, allowed_hosts: froze
 
     async def index(request: Request):
         html = index_html.replace("{{TOKEN}}", token or "")
-        resp = HTMLResponse(html, headers={"cache-control": "no-store"})
+        resp = HTMLResponse(html, headers=PAGE_HEADERS)
         if token is not None:
             resp.set_cookie(TOKEN_COOKIE, token, httponly=True, samesite="strict")
         return resp

@@ -131,8 +131,11 @@ def _client(token=None, hosts=loopback_hosts(8080)):
 def test_guard_on_loopback():
     c, bridge = _client()
     own = {"Origin": "http://127.0.0.1:8080"}
-    assert c.get("/").status_code == 200
+    r = c.get("/")
+    assert r.status_code == 200 and r.headers["x-frame-options"] == "DENY"
+    assert "frame-ancestors 'none'" in r.headers["content-security-policy"]
     assert c.get("/static/vendor/uPlot.iife.min.js").status_code == 200      # shipped, no CDN
+    assert c.get("/static/../server.py").status_code == 404
     assert c.post("/api/command/arm", json={}, headers=own).json() == {"ok": True}
     assert c.post("/api/command/arm", json={}, headers={"Origin": "http://evil.example"}).status_code == 403
     assert c.post("/api/command/arm", json={}).status_code == 403                         # no Origin
