@@ -78,7 +78,7 @@ def main() -> int:
             client.wait_connected()
             client.stream(mavlink.MAVLINK_MSG_ID_ATTITUDE, 120.0)     # every tick, so every shown one matches
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu"])
-            page = browser.new_page(viewport={"width": 1400, "height": 1000})
+            page = browser.new_page(viewport={"width": 1400, "height": 1000}, bypass_csp=True)   # string waits
             v.wait_sim_s(2.0)
             ready = []
             for _ in range(3):

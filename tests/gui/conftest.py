@@ -93,7 +93,8 @@ def rig(browser):
 
 def open_page(browser, url: str, viewport=(1400, 1000)):
     """A page in a fresh browser context that collects its console errors; ``ready_s`` = navigation to usable."""
-    ctx = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]})
+    # bypass_csp: Playwright's wait_for_function evaluates strings, which the page's CSP (no eval) forbids
+    ctx = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]}, bypass_csp=True)
     page = ctx.new_page()
     page.errors = []
     page.on("console", lambda m: page.errors.append(m.text) if m.type == "error" else None)
