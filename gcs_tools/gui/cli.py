@@ -72,6 +72,7 @@ def main(argv: list[str] | None = None, prog: str = "minirotor gui") -> int:
         print(f"{prog}: cannot listen on {host}:{port}: {e.strerror or e}"
               + (" (another minirotor gui? try --http 127.0.0.1:0)" if port else ""), file=sys.stderr)
         return 2
+    sock.listen(128)                       # connections queue from now on: the URL printed below works at once
     port = sock.getsockname()[1]
     bridge = Bridge(args.connect, target_system=args.system)
     try:

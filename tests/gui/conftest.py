@@ -91,10 +91,11 @@ def rig(browser):
         client.close()
 
 
-def open_page(browser, url: str, viewport=(1400, 1000)):
+def open_page(browser, url: str, viewport=(1400, 1000), enforce_csp: bool = False):
     """A page in a fresh browser context that collects its console errors; ``ready_s`` = navigation to usable."""
     # bypass_csp: Playwright's wait_for_function evaluates strings, which the page's CSP (no eval) forbids
-    ctx = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]}, bypass_csp=True)
+    ctx = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]},
+                              bypass_csp=not enforce_csp)
     page = ctx.new_page()
     page.errors = []
     page.on("console", lambda m: page.errors.append(m.text) if m.type == "error" else None)

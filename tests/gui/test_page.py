@@ -13,7 +13,7 @@ from gcs_tools.testing import descendants
 from link import geo
 from link.mavlink import mavlink
 
-from .conftest import report, shot
+from .conftest import open_page, report, shot
 
 FIELDS = ("roll_deg", "pitch_deg", "yaw_deg", "alt_m", "mode", "armed", "gps", "est_err_deg")
 ACTIONS = ("arm", "disarm", "takeoff", "land", "rtl", "calibrate-gyro", "calibrate-mag", "calibrate-level",
@@ -27,7 +27,7 @@ def _text(page, sel):
     return page.locator(sel).first.inner_text().strip()
 
 
-def test_page_loads_clean_and_is_interactive(rig, page):
+def test_page_loads_clean_and_is_interactive(rig, page, browser):
     m = page.evaluate("window.__gui")
     report(f"time to interactive: {page.ready_s * 1000:.0f} ms from navigation to usable (wall); on the page's "
            f"clock: scripts run {m['t_module_ms']:.0f} ms, WebSocket open {m['t_ws_open_ms']:.0f} ms, "
@@ -40,6 +40,13 @@ def test_page_loads_clean_and_is_interactive(rig, page):
     rig.v.wait_sim_s(1.0)
     assert page.errors == [], page.errors
     shot(page, "page-on-ground.png")
+    ctx, strict = open_page(browser, rig.url, enforce_csp=True)       # the page as a person gets it, CSP and all
+    try:
+        strict.locator("[data-param]").nth(20).wait_for(timeout=15000)
+        strict.locator("#s-gyro").filter(has_text=".").wait_for(timeout=10000)
+        assert strict.errors == [], strict.errors
+    finally:
+        ctx.close()
 
 
 def test_live_values_move(rig, page):
