@@ -16,6 +16,7 @@ COMMANDS = {
     "study": ("autopilot.study.cli", "the report's estimator study (Figs. 1-10)"),
     "demo": ("gcs_tools.demo", "headless demonstrations (report-flight)"),
     "campaign": ("gcs_tools.campaign.cli", "many seeded flights on Dask: runs.csv, summary, figures, replay"),
+    "gui": ("gcs_tools.gui.cli", "the report's ground-station GUI as a local web page (browser)"),
 }
 
 
