@@ -38,8 +38,8 @@ LIMITS = {"own_p95_m": 1.0, "own_alt_max_m": 1.0, "truth_margin_m": 1.0, "truth_
 
 def _gps_raw(tlog: Path):
     """(sim time s, lat, lon) of the vehicle's GPS_RAW_INT with a 3D fix; the time from the last time_boot_ms."""
-    from pymavlink import mavutil
-    m = mavutil.mavlink_connection(str(tlog), dialect="development", notimestamps=False)
+    from link.mavlink import mavutil
+    m = mavutil.mavlink_connection(str(tlog), notimestamps=False)
     out, t_now = [], None
     try:
         while True:

@@ -57,7 +57,7 @@ def truth_sha256(tlog: Path) -> tuple[str, int]:
     from link.mavlink import mavutil
     h = hashlib.sha256()
     n = 0
-    f = mavutil.mavlink_connection(str(tlog), dialect="development")
+    f = mavutil.mavlink_connection(str(tlog))
     try:
         while True:
             m = f.recv_match(type="SIM_STATE")

@@ -16,7 +16,7 @@ from link.mavlink import mavlink, mavutil
 class MavClient:
     def __init__(self, port: int):
         self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=250,
-                                               source_component=191, dialect="development")
+                                               source_component=191)
         self.cond = threading.Condition()
         self.queue: collections.deque = collections.deque(maxlen=5000)
         self.attitude_wall: dict[int, float] = {}        # time_boot_ms -> wall arrival (time.time())
