@@ -24,6 +24,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
+from link.hil_codec import HilCodec
 from link.mavlink import mavlink, mavutil, new_codec, parse_datagram
 
 LINK_ID = "gcs1"
@@ -107,14 +108,14 @@ class _MemoryPlantLink:
     def __init__(self, server, system_id: int):
         self.server = server
         self.codec = new_codec(system_id, 1)
+        self.wire = HilCodec(self.codec)      # the same frames as autopilot.io.plant_link.PlantLink
         self.last_t_us = -1
         self.restarted = None                 # an in-memory plant never starts over
         self.duplicates = self.rx_bad = 0
         self._pending: list[bytes] = []
 
     def reply(self, cmd) -> None:
-        from link import hil
-        self._pending.append(hil.encode_actuators(cmd).pack(self.codec))
+        self._pending.append(self.wire.actuators(cmd))
         self.last_t_us = max(self.last_t_us, cmd.t_us)
 
     def flush(self) -> None:
@@ -260,8 +261,7 @@ class InProcessSitl:
                     ap.housekeeping(now)
                 if server.can_step():
                     buf = server.step()
-                    msgs, _ = parse_datagram(ap.plant.codec, buf)
-                    ap.on_plant(msgs, now)
+                    ap.on_plant([m for _, m in ap.plant.wire.parse(buf)[0]], now)
                     ap.flush()
                     if server.events:
                         self.events += server.events
