@@ -54,8 +54,10 @@ def chromium_path() -> str:
     return path
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser(chromium_path):
+    """One Chromium per test module: Playwright's sync API keeps an event loop running in this thread while
+    it lives, which would break a later test's asyncio.run() on the same pytest worker (tests/clients)."""
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:

@@ -93,7 +93,9 @@ def test_mag_calibration_in_the_hover_finds_the_hard_iron():
         # the fit removes the hard iron (and the motor field at the hover load); the 1-3 % soft iron of the
         # typical profile (plant/params.py) stays, about 1.5 deg RMS over a spin
         assert rms_before > 1.5 and rms_after < 2.0 and rms_after < 0.5 * rms_before, (rms_before, rms_after)
-        assert max_after < 4.0
+        # the unfitted soft iron (up to 3 % of the field, plant/params.py) times |B| / |B_h| (about 2.2 at
+        # the field, inclination ~62 deg) is up to ~3.8 deg of heading at its worst azimuth, before noise
+        assert max_after < 5.0
         assert hover_after < 4.0
         assert v.mode == "AUTO.LOITER"
         assert abs(math.remainder(v.truth.yaw_rad - heading0, math.tau)) < math.radians(10)   # back where it was

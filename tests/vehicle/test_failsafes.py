@@ -74,8 +74,10 @@ def test_gyro_bias_is_measured_at_start_standing_still(tmp_path):
     f.h.reset_on_ground()
     f.run(3.0)
     assert any(t.startswith("gyro calibrated") for t in f.texts())
-    for got, want in zip(f.v.calibration.gyro_ofs, f.h.imu.gyro_bias):
-        assert got == pytest.approx(want, abs=math.radians(0.03))
+    # what the gyro reads standing still: its bias plus its g-sensitivity to the 1 g of rest (0, 0, -g)
+    rest = (0.0, 0.0, -f.h.imu.prof.gyro_g_sens_rad_s_per_m_s2 * 9.80665)
+    for got, bias, g in zip(f.v.calibration.gyro_ofs, f.h.imu.gyro_bias, rest):
+        assert got == pytest.approx(bias + g, abs=math.radians(0.03))
 
 
 def test_gyro_calibration_needs_a_still_vehicle_and_a_disarmed_one(tmp_path):
