@@ -298,19 +298,7 @@ class Vehicle(Operations, TelemetryView):
         self._log(msg)
 
     @contextmanager
-    def _subscribe(self, *types: str):
-        sub = _Subscription(types)
-        with self._cond:
-            self._subs.append(sub)
-        try:
-            yield sub
-        finally:
-            with self._cond:
-                self._subs.remove(sub)
-
-    @contextmanager
-    def listen(self, *types: str, maxlen: int = 10000):
-        """Queue every later message of ``types`` (oldest dropped past ``maxlen``); take them with :meth:`drain`."""
+    def _subscribe(self, *types: str, maxlen: int | None = None):
         sub = _Subscription(types, maxlen)
         with self._cond:
             self._subs.append(sub)
@@ -319,6 +307,10 @@ class Vehicle(Operations, TelemetryView):
         finally:
             with self._cond:
                 self._subs.remove(sub)
+
+    def listen(self, *types: str, maxlen: int = 10000):
+        """Queue every later message of ``types`` (oldest dropped past ``maxlen``); take them with :meth:`drain`."""
+        return self._subscribe(*types, maxlen=maxlen)
 
     def drain(self, sub: _Subscription) -> list:
         """Every message queued for a :meth:`listen` subscription since the last drain, oldest first."""
