@@ -10,13 +10,11 @@ to the autopilot's exit, with its exit status (3).  Target: the notice within 1 
 from __future__ import annotations
 
 import argparse
-import signal
-import subprocess
 import sys
 import time
 
 sys.path.insert(0, ".")
-from gcs_tools.testing import sitl  # noqa: E402
+from gcs_tools.testing import restart_plant, sitl  # noqa: E402
 
 
 def _wait(cond, wall_s: float, v) -> float | None:
@@ -34,14 +32,7 @@ def one_run(seed: int) -> tuple[float | None, float | None, int | None]:
         v.arm()
         v.takeoff(5.0)
         v.wait_until(lambda v: (v.altitude_rel_m or 0) > 1.0, timeout_sim_s=40, timeout_wall_s=120)
-        run = v.processes
-        plant, autopilot = run.procs
-        plant.send_signal(signal.SIGKILL)
-        plant.wait(5)
-        log = run.workdir / "plant2.log"
-        with open(log, "wb") as out:
-            run.procs.append(subprocess.Popen(run.commands[0], stdout=out, stderr=subprocess.STDOUT,
-                                              stdin=subprocess.DEVNULL, cwd=str(run.workdir)))
+        autopilot, log = restart_plant(v)
         t0 = _wait(lambda: "plant: listening" in log.read_text(errors="replace"), 60, v)
         noticed = _wait(lambda: any("plant restarted" in s.text for s in v.statustexts), 20, v)
         exited = _wait(lambda: autopilot.poll() is not None, 20, v)

@@ -270,3 +270,20 @@ def sitl(speedup: float = 20.0, *, seed: int = 1, sensors: str = "typical", wind
         run.stop()
         if own_dir and not keep_workdir:
             shutil.rmtree(wd, ignore_errors=True)
+
+
+def restart_plant(v: Vehicle, log_name: str = "plant2.log"):
+    """Kill the plant of a ``sitl(launcher="split")`` run by PID and start a new one on the same port.
+
+    Returns ``(autopilot process, the new plant's log path)``; the new plant joins ``v.processes.procs``
+    so that the run's exit ends it.
+    """
+    run = v.processes
+    plant, autopilot = run.procs[:2]
+    plant.send_signal(signal.SIGKILL)
+    plant.wait(5)
+    log = run.workdir / log_name
+    with open(log, "wb") as out:
+        run.procs.append(subprocess.Popen(run.commands[0], stdout=out, stderr=subprocess.STDOUT,
+                                          stdin=subprocess.DEVNULL, cwd=str(run.workdir)))
+    return autopilot, log

@@ -73,6 +73,9 @@ def test_reboot_rereads_parameters_and_keeps_the_signing_key():
                 time.sleep(0.1)
             # the new process: signed clients are served, the value on disk was read, the key still holds
             assert _param(c, "RTL_LAND_DELAY", 20) == 7.5
+            deadline = time.monotonic() + 10          # the supervisor relays the new process's banner line
+            while _log(v).count("autopilot: system id") < 2 and time.monotonic() < deadline:
+                v.wait_for_update(0.1)
             assert _log(v).count("autopilot: system id") == 2
             assert v.processes.alive()
             with pytest.raises(ParamError):

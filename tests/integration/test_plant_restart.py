@@ -2,11 +2,9 @@
 PID and a new one started on the same port.  The autopilot notices at the new plant's first sample (its
 clock went back), says so to the ground station and on stderr, and exits with status 3; it never hangs
 in a silent lockstep deadlock."""
-import signal
-import subprocess
 import time
 
-from gcs_tools.testing import sitl
+from gcs_tools.testing import restart_plant, sitl
 
 PLANT_RESTARTED_EXIT = 3
 
@@ -26,14 +24,8 @@ def test_a_restarted_plant_stops_the_autopilot_with_a_clear_message():
         v.arm()
         v.takeoff(5.0)
         v.wait_until(lambda v: (v.altitude_rel_m or 0) > 1.0, timeout_sim_s=40, timeout_wall_s=60)
+        autopilot, log = restart_plant(v)
         run = v.processes
-        plant, autopilot = run.procs
-        plant.send_signal(signal.SIGKILL)
-        plant.wait(5)
-        log = run.workdir / "plant2.log"
-        with open(log, "wb") as out:
-            run.procs.append(subprocess.Popen(run.commands[0], stdout=out, stderr=subprocess.STDOUT,
-                                              stdin=subprocess.DEVNULL, cwd=str(run.workdir)))
         assert _wait(lambda: "plant: listening" in log.read_text(errors="replace"), 30, v), log.read_text()
         # bounded, not timed (benchmarks/plant_restart.py measures how soon): no silent deadlock
         assert _wait(lambda: autopilot.poll() is not None, 20, v), "the autopilot hung after the plant restart"
