@@ -5,8 +5,10 @@ Chromium driven by Playwright.  Printed: time to interactive (navigation to
 the first frame drawn, median of 3 loads), telemetry to screen (the wall time
 an ATTITUDE reached an independent pymavlink client against the wall time the
 page showed the same message: median, 95 %, max), plot frames per second, and
-the load average.  Targets (issue 13): interactive within 2 s, telemetry to
-screen within 200 ms, plots at 20 frames/s or more.  Screenshots in the hover
+the gain-edit round trip (the click to the vehicle's echo shown in the row,
+median of 5), and the load average.  Targets (issue 13): interactive within
+2 s, telemetry to screen within 200 ms, plots at 20 frames/s or more, a gain
+edit round trip within 1 s.  Screenshots in the hover
 and in the mission go to ``--out`` (default out/gui-bench); ``--docs`` also
 writes small copies to docs/img/.
 
@@ -41,6 +43,26 @@ def measure(page, client, v, window_s: float) -> dict:
     out = {"fps": (m1["p"] - m0["p"]) / wall, "n": len(lat), "load": os.getloadavg()[0]}
     if lat:
         out.update(median=statistics.median(lat), p95=lat[int(0.95 * (len(lat) - 1))], max=lat[-1])
+    return out
+
+
+ECHO_IS = "Math.abs(document.querySelector('[data-param=%s] [data-echo]').textContent - %r) < 1e-6"
+
+
+def gain_round_trip_ms(page, name: str = "ATT_KP", n: int = 5) -> list[float]:
+    """Click-to-echo times of ``n`` edits of one gain, alternating two values; the old value is put back."""
+    row = page.locator(f'[data-param="{name}"]')
+    row.wait_for(timeout=15000)
+    old = float(row.locator("[data-echo]").inner_text())
+    out = []
+    for k in range(n + 1):
+        value = old if k == n else round(old * (1.1 if k % 2 == 0 else 0.9), 4)
+        row.locator("input").fill(repr(value))
+        t0 = time.monotonic()
+        row.locator("button").click()
+        page.wait_for_function(ECHO_IS % (name, value), timeout=10000)
+        if k < n:
+            out.append((time.monotonic() - t0) * 1000)
     return out
 
 
@@ -88,6 +110,9 @@ def main() -> int:
                 ready.append((time.monotonic() - t0) * 1000)
             print(f"time to interactive: median {statistics.median(ready):.0f} ms of {len(ready)} loads "
                   f"({', '.join(f'{r:.0f}' for r in ready)}); load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+            rt = gain_round_trip_ms(page)
+            print(f"gain edit round trip (click -> echo shown): median {statistics.median(rt):.0f} ms, max "
+                  f"{max(rt):.0f} ms of {len(rt)} edits (target 1 s); load {os.getloadavg()[0]:.1f}")
             v.wait_armable(60)
             print(line("ground", measure(page, client, v, args.window_s)))
             page.click('[data-action="arm"]')

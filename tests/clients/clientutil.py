@@ -89,6 +89,21 @@ class MavProxy:
                                      + "\n".join(self.output()[-25:]))
             time.sleep(0.05)
 
+    def ask_until(self, line: str, pattern: str, want, timeout_s: float = 10.0) -> re.Match:
+        """Send ``line`` again (bounded, wall) until the first group of ``pattern`` in its answer is ``want``.
+
+        For a value MAVProxy caches from PARAM_VALUE: under load it can answer a
+        command from its cache before it has read the echo that another client
+        has already seen.
+        """
+        deadline = time.monotonic() + timeout_s
+        while True:
+            self.cmd(line)
+            m = self.expect(pattern, max(0.5, deadline - time.monotonic()))
+            if type(want)(m.group(1)) == want or time.monotonic() > deadline:
+                return m
+            time.sleep(0.2)
+
     def output(self) -> list[str]:
         with self._lock:
             return list(self.lines)

@@ -52,8 +52,8 @@ def test_mavproxy_params_mission_arm_and_mission_start(tmp_path):
             # param set (MAVProxy sends REAL32) -> the other ground station sees the change
             mp.cmd("param set FS_GCS_HOVER 3.5")
             v.wait_until(lambda v: v.param_get("FS_GCS_HOVER") == 3.5, timeout_sim_s=30, timeout_wall_s=10)
-            mp.cmd("param show FS_GCS_HOVER")
-            assert float(mp.expect(r"FS_GCS_HOVER\s+(\S+)", 5).group(1)) == 3.5
+            # ... and so does MAVProxy, once its link thread has taken the vehicle's PARAM_VALUE echo
+            assert float(mp.ask_until("param show FS_GCS_HOVER", r"FS_GCS_HOVER\s+(\S+)", 3.5).group(1)) == 3.5
             # an out-of-range set is refused: the value is unchanged and the vehicle says why
             mp.cmd("param set HDG_KP 11")
             mp.expect(r"rejected HDG_KP", 10)
