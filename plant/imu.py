@@ -151,20 +151,21 @@ class InertialSensors:
         self.rw_kick = prof.gyro_bias_rw_rad_s_rts * math.sqrt(dt)
         self._rw: list = []
         self._rwi = 0
-        # one product per sample: out = [M1 | Re P | Im P] @ [filter state; previous; current; AMP]
-        self.Z = np.zeros((ns + 2 + 6, 6))
-        self.Z[ns + 2:] = amp
-        self.M1rows = self.M1.tolist()
-        self.no_vib = [0.0] * 6
-        self.first = True
+        # the block filter, unrolled in floats: one function with and one without the vibration lines
+        self._amp = amp.tolist()
+        self._core = _make_core(self.M1.tolist(), ns, self._amp, self.harm, self.K, self.inv_dth, True, self.white)
+        self._core_still = _make_core(self.M1.tolist(), ns, self._amp, self.harm, self.K, self.inv_dth, False,
+                                      self.white)
+        self.x = [0.0] * (6 * ns)            # filter state, row by row (6 channels each)
+        self.prev: tuple | None = None       # the previous sample's truth (g-sensitivity folded)
         self.psi_prev = 0.0
 
-    def _noise(self) -> np.ndarray:
-        """The next sample's sub-sample noise through W, (rows, 6)."""
+    def _noise(self) -> list:
+        """The next sample's sub-sample noise through W: ``rows`` rows of 6, flat."""
         if self._nzi >= len(self._nz):
             z = self.rng.standard_normal((_ROWS, self.n, 6)) * self.sig
             z[:, :, 3:] += self.g_sens * z[:, :, :3]
-            self._nz = list(np.einsum("rj,kjc->krc", self._wu, z))
+            self._nz = np.einsum("rj,kjc->krc", self._wu, z).reshape(_ROWS, 6 * self.rows).tolist()
             self._nzi = 0
         out = self._nz[self._nzi]
         self._nzi += 1
@@ -174,37 +175,19 @@ class InertialSensors:
         """(accel m/s^2, gyro rad/s) at the HIL rate; ``psi`` the rotor azimuth at the sample time."""
         gs = self.g_sens
         fx, fy, fz = f_b
-        Z, ns = self.Z, self.ns
         cur = (fx, fy, fz, w_b[0] + gs * fx, w_b[1] + gs * fy, w_b[2] + gs * fz)   # truth, g-sensitivity folded
-        Z[ns + 1] = cur
-        if self.first:
-            Z[ns] = cur
-            self.first = False
+        prev = self.prev or cur
+        nz = self._noise() if self.white else None
         if self.vib and om_ratio > 0.0:
-            dpsi = psi - self.psi_prev
+            p0 = self.psi_prev
+            dpsi = psi - p0
             if dpsi < 0.0:
                 dpsi += 4.0 * math.pi                                       # psi is kept modulo 4 pi
-            s2 = om_ratio * om_ratio
-            p0 = self.psi_prev
-            inv, K = self.inv_dth, self.K
-            pz = [[] for _ in range(self.rows)]
-            for h in self.harm:
-                th = (h * dpsi * inv) % _GRID
-                i = int(th)
-                t = th - i
-                e = complex(math.cos(h * p0) * s2, math.sin(h * p0) * s2)   # the line's phase at psi0
-                for r, kr in enumerate(K):
-                    a = kr[i]
-                    pz[r].append((a + t * (kr[i + 1] - a)) * e)
-            y = [m + [z.real for z in q] + [z.imag for z in q] for m, q in zip(self.M1rows, pz)]
+            a, self.x = self._core(self.x, prev, cur, nz, dpsi, p0, om_ratio * om_ratio)
         else:
-            y = [m + self.no_vib for m in self.M1rows]
-        out = np.array(y) @ Z
-        if self.white:
-            out += self._noise()
+            a, self.x = self._core_still(self.x, prev, cur, nz)
+        self.prev = cur
         self.psi_prev = psi
-        Z[:ns] = out[1:]
-        Z[ns] = Z[ns + 1]
         gb = self.gyro_bias
         if self.rw_kick:
             if self._rwi >= len(self._rw):
@@ -215,9 +198,57 @@ class InertialSensors:
             gb[0] += z[0]
             gb[1] += z[1]
             gb[2] += z[2]
-        a = out[0].tolist()
         ab = self.accel_bias
         return ((a[0] + ab[0], a[1] + ab[1], a[2] + ab[2]), (a[3] + gb[0], a[4] + gb[1], a[5] + gb[2]))
+
+
+def _make_core(M, ns: int, amp, harm, K, inv_dth: float, vib: bool, white: bool):
+    """Generate ``core(x, prev, cur, nz[, dpsi, psi0, s2]) -> (mean 6-tuple, next filter state)``.
+
+    It is the block filter ``[mean; x'] = M1 @ [x; previous; current] + Re P @ A_cos + Im P @ A_sin
+    + noise`` of :class:`InertialSensors` written out in floats (numpy costs about 1 us a call on
+    arrays this small): ``M`` (the rows of M1) and the amplitudes ``amp`` are literals, the zero
+    amplitudes are left out, and each line's response ``P`` is interpolated in the table ``K``
+    (rows of complex) at ``h dpsi`` and turned to the line's phase ``h psi0``, as the docstring of
+    :class:`InertialSensors` says.  ``vib`` False: the rotor is stopped, no lines.
+    """
+    rows = 1 + ns
+    ch = range(6)
+    lines = [f"def core(x, prev, cur, nz{', dpsi, p0, s2' if vib else ''}):"]
+    if ns:
+        lines.append("    " + ", ".join(f"x{j}_{c}" for j in range(ns) for c in ch) + ", = x")
+    lines.append("    " + ", ".join(f"pv{c}" for c in ch) + ", = prev")
+    lines.append("    " + ", ".join(f"cu{c}" for c in ch) + ", = cur")
+    ns_env = {"cos": math.cos, "sin": math.sin, "G": _GRID, "inv": inv_dth}
+    if vib:
+        for r in range(rows):
+            ns_env[f"K{r}"] = K[r]
+        for hi, h in enumerate(harm):
+            lines += [f"    th = ({h!r} * dpsi * inv) % G",
+                      "    i = int(th)",
+                      "    t = th - i",
+                      f"    e = complex(cos({h!r} * p0) * s2, sin({h!r} * p0) * s2)"]
+            for r in range(rows):
+                lines += [f"    a = K{r}[i]",
+                          f"    z = (a + t * (K{r}[i + 1] - a)) * e",
+                          f"    cr{r}_{hi} = z.real",
+                          f"    ci{r}_{hi} = z.imag"]
+    outs = []
+    for r in range(rows):
+        m = M[r]
+        for c in ch:
+            terms = [f"{m[j]!r} * x{j}_{c}" for j in range(ns)]
+            terms += [f"{m[ns]!r} * pv{c}", f"{m[ns + 1]!r} * cu{c}"]
+            if vib:
+                terms += [f"cr{r}_{hi} * {amp[hi][c]!r}" for hi in range(3) if amp[hi][c] != 0.0]
+                terms += [f"ci{r}_{hi} * {amp[3 + hi][c]!r}" for hi in range(3) if amp[3 + hi][c] != 0.0]
+            if white:
+                terms.append(f"nz[{6 * r + c}]")
+            lines.append(f"    o{r}_{c} = " + " + ".join(terms))
+            outs.append(f"o{r}_{c}")
+    lines.append(f"    return ({', '.join(outs[:6])},), [{', '.join(outs[6:])}]")
+    exec("\n".join(lines), ns_env)  # noqa: S102 - generated from the fixed template above
+    return ns_env["core"]
 
 
 def alias_hz(f_hz: float, fs_hz: float) -> float:
