@@ -91,6 +91,7 @@ class Helicopter:
         self.linkage = list(servo)                    # the same after the slop (what the head sees)
         P = self.P
         self._servo_step = (P.SERVO_RATE_S * self.dt,) * 3 + (P.SERVO_TAIL_RATE_S * self.dt,)
+        self._k = self._constants()
         self.jitter = 0.0
         self._air = dyn.isa(self.home[2] - state[2])
         nd = int(round(self.P.SERVO_DELAY_S * self.rate_hz))
@@ -208,16 +209,25 @@ class Helicopter:
         s[3] = s[4] = s[5] = s[10] = s[11] = s[12] = 0.0
         s[13] = s[14] = s[15] = s[16] = s[17] = s[18] = 0.0
 
+    def _constants(self) -> tuple:
+        """The parameters ``step`` reads, bound once (a dataclass attribute costs as much as the arithmetic)."""
+        P, dt = self.P, self.dt
+        return (P.SERVO_TRAVEL, P.SERVO_DEADBAND, 0.5 * P.SERVO_SLOP, P.THR_MIN, P.THR_NOM, 1.2 * P.THR_NOM,
+                P.MR_OMEGA_NOM, P.GOV_DROOP_RAD_S_NM, P.GOV_RAMP_RAD_S2 * dt, P.MOTOR_Q_MAX_NM, P.MOTOR_P_MAX_W,
+                P.GOV_KI, P.GOV_KP, P.COL_MID_RAD, P.COL_HALF_RAD, P.K_CYC, P.TR_MID_RAD, P.TR_HALF_RAD,
+                G_M_S2 if P.GRAVITY else 0.0, P.MR_H_M, 0.6 * P.MR_R_M, 3.0 * P.MR_R_M, P.MR_R_M, P.BUS_V,
+                dt / self.n_sub, self.rate_hz)
+
     def step(self, cmd: ActuatorCommand):
         """Advance one sensor period with ``cmd`` at the servo inputs.
 
         Returns ``(SensorSample, GpsSample | None, TruthState)`` at the new time ``t_us``.
         """
-        P = self.P
+        (trv, db, half_slop, thr_min, thr_nom, thr_top, om_nom, droop, ramp_dt, q_max, p_max, ki, kp,
+         col_mid, col_half, k_cyc, tr_mid, tr_half, g, mr_h, zh_min, zh_max, mr_r, bus_v, h, rate_hz) = self._k
         dt = self.dt
         s0 = self.s
         # servos: transport delay, rate limit, travel
-        trv = P.SERVO_TRAVEL
         c0, c1, c2 = cmd.swash
         c3 = cmd.tail
         tgt = (trv if c0 > trv else (-trv if c0 < -trv else c0),
@@ -230,17 +240,14 @@ class Helicopter:
             dq.append(tgt)
             tgt = out
         # digital servos: no move inside the dead band, rate limit; then the linkage slop
-        lims = self._servo_step
-        db = P.SERVO_DEADBAND
-        half_slop = 0.5 * P.SERVO_SLOP
         sv = self.servo
         lk = self.linkage
-        for i in range(4):
-            dx = tgt[i] - sv[i]
-            if dx > db or dx < -db:
-                lim = lims[i]
-                sv[i] += lim if dx > lim else (-lim if dx < -lim else dx)
+        for i, lim in enumerate(self._servo_step):
             x = sv[i]
+            dx = tgt[i] - x
+            if dx > db or dx < -db:
+                x += lim if dx > lim else (-lim if dx < -lim else dx)
+                sv[i] = x
             if lk[i] > x + half_slop:
                 lk[i] = x + half_slop
             elif lk[i] < x - half_slop:
@@ -255,29 +262,31 @@ class Helicopter:
             tb[1] = tb[1] * ph + kk[1] * z[1]
             tb[2] = tb[2] * ph + kk[2] * z[2]
         ws = self.wind_steady
-        wind = (ws[0] + tb[0], ws[1] + tb[1], ws[2] + tb[2])
+        wn, we, wd = ws[0] + tb[0], ws[1] + tb[1], ws[2] + tb[2]
         # ESC governor (discrete, once per sample)
         om = s0[16]
         thr = cmd.throttle if cmd.armed else 0.0
-        if thr < P.THR_MIN:
+        if thr < thr_min:
             self.om_target = 0.0
             self.gov_int = 0.0
             q_eng = 0.0
         else:
-            om_cmd = (1.2 if thr > 1.2 * P.THR_NOM else thr / P.THR_NOM) * P.MR_OMEGA_NOM
+            om_cmd = (1.2 if thr > thr_top else thr / thr_nom) * om_nom
             # droop under load and head-speed jitter (a Gauss-Markov wander of the set speed)
             self.jitter = self.jitter * self._jit_phi + self._jit_kick * self._gov_noise.next()[0]
             # the droop follows the governor's integral (the steady load), not its fast proportional part
-            om_cmd = om_cmd * (1.0 + self.jitter) - P.GOV_DROOP_RAD_S_NM * self.gov_int
-            if om_cmd > self.om_target:
-                base = self.om_target if self.om_target > 0.0 else om   # re-engage at the current speed
-                self.om_target = min(om_cmd, base + P.GOV_RAMP_RAD_S2 * dt)
+            om_cmd = om_cmd * (1.0 + self.jitter) - droop * self.gov_int
+            om_t = self.om_target
+            if om_cmd > om_t:
+                base = om_t if om_t > 0.0 else om   # re-engage at the current speed
+                om_t = min(om_cmd, base + ramp_dt)
             else:
-                self.om_target = om_cmd
-            err = self.om_target - om
-            qmax = min(P.MOTOR_Q_MAX_NM, P.MOTOR_P_MAX_W / max(om, 1.0))
-            gi = self.gov_int + P.GOV_KI * err * dt
-            q_eng = P.GOV_KP * err + gi
+                om_t = om_cmd
+            self.om_target = om_t
+            err = om_t - om
+            qmax = min(q_max, p_max / max(om, 1.0))
+            gi = self.gov_int + ki * err * dt
+            q_eng = kp * err + gi
             if q_eng > qmax:
                 q_eng = qmax
             elif q_eng < 0.0:
@@ -287,62 +296,61 @@ class Helicopter:
         self.q_eng = q_eng
         if not self.crashed:
             u_col, u_lon, u_lat = unmix_fast(lk[0], lk[1], lk[2])
-            u = (P.COL_MID_RAD + P.COL_HALF_RAD * u_col, -P.K_CYC * u_lon, P.K_CYC * u_lat,
-                 P.TR_MID_RAD + P.TR_HALF_RAD * lk[3], q_eng,
-                 wind[0], wind[1], wind[2], rho)
+            u = (col_mid + col_half * u_col, -k_cyc * u_lon, k_cyc * u_lat, tr_mid + tr_half * lk[3], q_eng,
+                 wn, we, wd, rho)
             s = s0
-            h = dt / self.n_sub
             f = self.f
+            rk4 = dyn.rk4_step
             for _ in range(self.n_sub):
                 if s[2] > GROUND_ZONE_D:
-                    s = dyn.rk4_step(f, s, u, self.anchors or [None] * 4, h)
+                    s = rk4(f, s, u, self.anchors or [None] * 4, h)
                     self.s = s
                     self._update_contacts()
                 else:
-                    s = dyn.rk4_step(f, s, u, None, h)
+                    s = rk4(f, s, u, None, h)
                     self.s = s
                     if self.anchors is not None:
                         self._update_contacts()
         s = self.s
-        self.k += 1
-        self.t_us = t_us = sample_time_us(self.k, self.rate_hz)
-        self.psi = (self.psi + 0.5 * (om + s[16]) * dt) % (2.0 * math.pi * 2.0)
+        self.k = k = self.k + 1
+        self.t_us = t_us = int(round(k * 1_000_000 / rate_hz))          # link.hil.sample_time_us
+        n, e, d, vn, ve, vd, qx, qy, qz, qw, p, q, r, _, _, vi, om1 = s[:17]
+        self.psi = (self.psi + 0.5 * (om + om1) * dt) % (2.0 * math.pi * 2.0)
         # specific force: the period's mean dv/dt minus gravity, in body axes at the sample time
-        g = G_M_S2 if P.GRAVITY else 0.0
-        fn = (s[3] - s0[3]) / dt
-        fe = (s[4] - s0[4]) / dt
-        fd = (s[5] - s0[5]) / dt - g
-        R = dyn.rot_body_to_ned(s[6], s[7], s[8], s[9])
-        f_b = (R[0] * fn + R[3] * fe + R[6] * fd, R[1] * fn + R[4] * fe + R[7] * fd,
-               R[2] * fn + R[5] * fe + R[8] * fd)
-        w_b = (s[10], s[11], s[12])
-        an, ae, ad = s[3] - wind[0], s[4] - wind[1], s[5] - wind[2]
-        u_air = R[0] * an + R[3] * ae + R[6] * ad
-        v_air = R[1] * an + R[4] * ae + R[7] * ad
-        zh = P.MR_H_M * R[8] - s[2]
-        zh = zh if zh > 0.6 * P.MR_R_M else 0.6 * P.MR_R_M
-        ge = (P.MR_R_M / (4.0 * zh)) ** 2 if zh < 3.0 * P.MR_R_M else 0.0
-        air = (s[15], u_air * u_air + v_air * v_air, ge, self.q_eng * s[16] / P.BUS_V)
-        alt = self.home[2] - s[2]
+        fn = (vn - s0[3]) / dt
+        fe = (ve - s0[4]) / dt
+        fd = (vd - s0[5]) / dt - g
+        R = dyn.rot_body_to_ned(qx, qy, qz, qw)
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = R
+        f_b = (r0 * fn + r3 * fe + r6 * fd, r1 * fn + r4 * fe + r7 * fd, r2 * fn + r5 * fe + r8 * fd)
+        w_b = (p, q, r)
+        an, ae, ad = vn - wn, ve - we, vd - wd
+        u_air = r0 * an + r3 * ae + r6 * ad
+        v_air = r1 * an + r4 * ae + r7 * ad
+        zh = mr_h * r8 - d
+        zh = zh if zh > zh_min else zh_min
+        ge = (mr_r / (4.0 * zh)) ** 2 if zh < zh_max else 0.0
+        air = (vi, u_air * u_air + v_air * v_air, ge, q_eng * om1 / bus_v)
+        alt = self.home[2] - d
         self._air = t_k, p_pa, rho = dyn.isa(alt)
-        v = self.imu.sample(t_us, f_b, w_b, R, self.psi, s[16] / P.MR_OMEGA_NOM, p_pa, t_k, rho, u_air, air)
+        v = self.imu.sample(t_us, f_b, w_b, R, self.psi, om1 / om_nom, p_pa, t_k, rho, u_air, air)
         p_meas = v[4]
         sample = SensorSample(t_us, v[1], v[2], v[3], p_meas * 0.01, v[5], dyn.isa_altitude(p_meas),
                               v[6], ALL_FIELDS)
-        pos = (s[0], s[1], s[2])
-        vel = (s[3], s[4], s[5])
-        self.gps.record(pos, vel)
+        vel = (vn, ve, vd)
+        gps_m = self.gps
+        gps_m.history.append(((n, e, d), vel))
         gps = None
-        if self.gps.due(self.k, self.rate_hz, self.gps_rate_hz):
+        if gps_m.due(k, self.rate_hz, self.gps_rate_hz):
             h0 = self.home
             lg = getattr(self, "_local_geo", None)
             if lg is None or lg.origin != h0[:3]:       # pymap3d, linearised per 100 m cube (link.geo)
                 lg = self._local_geo = geo.LocalGeodetic(*h0[:3])
-            gps = self.gps.sample(t_us, lg.to_geodetic)
-        lat = self.home[0] + self._dlat_dn * s[0] + self._dlat_de * s[1]
-        lon = self.home[1] + self._dlon_dn * s[0] + self._dlon_de * s[1]
-        truth = TruthState((s[6], s[7], s[8], s[9]), dyn.euler_from_quat(s[6], s[7], s[8], s[9]),
-                           f_b, w_b, lat, lon, alt, vel)
+            gps = gps_m.sample(t_us, lg.to_geodetic)
+        h0 = self.home
+        lat = h0[0] + self._dlat_dn * n + self._dlat_de * e
+        lon = h0[1] + self._dlon_dn * n + self._dlon_de * e
+        truth = TruthState((qx, qy, qz, qw), dyn.euler_from_quat(qx, qy, qz, qw), f_b, w_b, lat, lon, alt, vel)
         return sample, gps, truth
 
     # ------------------------------------------------------------------ views
