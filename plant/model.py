@@ -216,7 +216,7 @@ class Helicopter:
                 P.MR_OMEGA_NOM, P.GOV_DROOP_RAD_S_NM, P.GOV_RAMP_RAD_S2 * dt, P.MOTOR_Q_MAX_NM, P.MOTOR_P_MAX_W,
                 P.GOV_KI, P.GOV_KP, P.COL_MID_RAD, P.COL_HALF_RAD, P.K_CYC, P.TR_MID_RAD, P.TR_HALF_RAD,
                 G_M_S2 if P.GRAVITY else 0.0, P.MR_H_M, 0.6 * P.MR_R_M, 3.0 * P.MR_R_M, P.MR_R_M, P.BUS_V,
-                dt / self.n_sub, self.rate_hz)
+                self.rate_hz)
 
     def step(self, cmd: ActuatorCommand):
         """Advance one sensor period with ``cmd`` at the servo inputs.
@@ -224,7 +224,7 @@ class Helicopter:
         Returns ``(SensorSample, GpsSample | None, TruthState)`` at the new time ``t_us``.
         """
         (trv, db, half_slop, thr_min, thr_nom, thr_top, om_nom, droop, ramp_dt, q_max, p_max, ki, kp,
-         col_mid, col_half, k_cyc, tr_mid, tr_half, g, mr_h, zh_min, zh_max, mr_r, bus_v, h, rate_hz) = self._k
+         col_mid, col_half, k_cyc, tr_mid, tr_half, g, mr_h, zh_min, zh_max, mr_r, bus_v, rate_hz) = self._k
         dt = self.dt
         s0 = self.s
         # servos: transport delay, rate limit, travel
@@ -301,6 +301,7 @@ class Helicopter:
             s = s0
             f = self.f
             rk4 = dyn.rk4_step
+            h = dt / self.n_sub
             for _ in range(self.n_sub):
                 if s[2] > GROUND_ZONE_D:
                     s = rk4(f, s, u, self.anchors or [None] * 4, h)
