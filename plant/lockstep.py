@@ -110,13 +110,14 @@ class HilServer:
             for old in [j for j in self.replies if j < k]:
                 del self.replies[old]
         heli = self.heli
-        sample, gps, truth = heli.step(cmd)
+        send_truth = (heli.k + 1) % self.truth_every == 0
+        sample, gps, truth = heli.step(cmd, send_truth)
         self.n = heli.k
         w = self.wire
         buf = w.sensor(sample)
         if gps is not None:
             buf += w.gps(gps)
-        if self.n % self.truth_every == 0:
+        if send_truth:
             buf += w.truth(truth)
         if heli.crashed and not self._crash_told:
             self._crash_told = True

@@ -218,10 +218,11 @@ class Helicopter:
                 G_M_S2 if P.GRAVITY else 0.0, P.MR_H_M, 0.6 * P.MR_R_M, 3.0 * P.MR_R_M, P.MR_R_M, P.BUS_V,
                 self.rate_hz)
 
-    def step(self, cmd: ActuatorCommand):
+    def step(self, cmd: ActuatorCommand, truth: bool = True):
         """Advance one sensor period with ``cmd`` at the servo inputs.
 
-        Returns ``(SensorSample, GpsSample | None, TruthState)`` at the new time ``t_us``.
+        Returns ``(SensorSample, GpsSample | None, TruthState)`` at the new time ``t_us``
+        (``truth`` False: None in its place, for a caller that sends the truth at a lower rate).
         """
         (trv, db, half_slop, thr_min, thr_nom, thr_top, om_nom, droop, ramp_dt, q_max, p_max, ki, kp,
          col_mid, col_half, k_cyc, tr_mid, tr_half, g, mr_h, zh_min, zh_max, mr_r, bus_v, rate_hz) = self._k
@@ -348,11 +349,13 @@ class Helicopter:
             if lg is None or lg.origin != h0[:3]:       # pymap3d, linearised per 100 m cube (link.geo)
                 lg = self._local_geo = geo.LocalGeodetic(*h0[:3])
             gps = gps_m.sample(t_us, lg.to_geodetic)
+        if not truth:
+            return sample, gps, None
         h0 = self.home
         lat = h0[0] + self._dlat_dn * n + self._dlat_de * e
         lon = h0[1] + self._dlon_dn * n + self._dlon_de * e
-        truth = TruthState((qx, qy, qz, qw), dyn.euler_from_quat(qx, qy, qz, qw), f_b, w_b, lat, lon, alt, vel)
-        return sample, gps, truth
+        return sample, gps, TruthState((qx, qy, qz, qw), dyn.euler_from_quat(qx, qy, qz, qw), f_b, w_b, lat, lon,
+                                       alt, vel)
 
     # ------------------------------------------------------------------ views
     @property

@@ -19,6 +19,7 @@ import errno
 import select
 import signal
 import socket
+import struct
 import sys
 import time
 
@@ -88,7 +89,9 @@ def main(argv=None, prog: str = "minirotor plant") -> int:
         else:
             print(f"{prog}: cannot bind UDP 127.0.0.1:{port}: {exc.strerror}", file=sys.stderr)
         return 2
-    sock.setblocking(False)
+    # blocking reads bounded by the kernel (SO_RCVTIMEO): waiting for a reply is one recvfrom, no poll
+    sock.setblocking(True)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, struct.pack("ll", 0, int(POLL_S * 1e6)))
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
 
     heli = Helicopter(sensors=args.sensors, seed=args.seed, home=args.home, wind=args.wind, rate_hz=args.rate)
@@ -120,10 +123,12 @@ def main(argv=None, prog: str = "minirotor plant") -> int:
 
 
 def _run(sock, server: HilServer, args, stop: _Stop) -> None:
+    """The loop.  Per sample in lockstep: one sendto, and one blocking recvfrom while the reply is not in."""
     heli = server.heli
     peer = None
     recvfrom = sock.recvfrom
     sendto = sock.sendto
+    dontwait = socket.MSG_DONTWAIT
     speed = args.speedup if args.speedup > 0 else (1.0 if args.free_running else 0.0)
     end_us = int(args.duration * 1e6) if args.duration > 0 else None
     wall0 = sim0 = None
@@ -131,43 +136,50 @@ def _run(sock, server: HilServer, args, stop: _Stop) -> None:
     last_resend = 0.0
     warned = False
 
-    poller = select.poll()               # registered once (select.select rebuilds its lists every call)
-    poller.register(sock, select.POLLIN)
-
-    def wait(timeout_s: float) -> None:
-        poller.poll(max(0, int(timeout_s * 1000 + 0.999)))
-
-    def drain():
+    def handle(data, addr):
         nonlocal peer
+        seen = server.on_datagram(data)
+        if seen == "heartbeat" or (seen and peer is None):
+            peer = addr                      # a (new) autopilot: give it the samples in flight
+            for buf in server.unanswered():
+                _send(buf, addr)
+                server.count.resent += 1
+
+    def receive(flags: int = 0) -> bool:
+        """One datagram handled: blocking for at most POLL_S (flags 0), or only if one is waiting."""
         while True:
             try:
-                data, addr = recvfrom(65535)
-            except (BlockingIOError, InterruptedError):
-                return
+                data, addr = recvfrom(65535, flags)
+            except (BlockingIOError, InterruptedError, TimeoutError):
+                return False
             except OSError:          # e.g. ICMP port unreachable reported on Linux
                 continue
-            seen = server.on_datagram(data)
-            if seen == "heartbeat" or (seen and peer is None):
-                peer = addr                      # a (new) autopilot: give it the samples in flight
-                for buf in server.unanswered():
-                    _send(buf, addr)
-                    server.count.resent += 1
+            handle(data, addr)
+            return True
+
+    def drain():
+        while receive(dontwait):
+            pass
 
     def _send(buf, addr):
         try:
-            sendto(buf, addr)
+            sendto(buf, dontwait, addr)      # never blocks (a full buffer drops, as UDP may)
         except OSError:
             pass
 
     while not stop.flag:
-        drain()
         if peer is None:
-            wait(POLL_S)
+            if receive():
+                drain()
             continue
         if end_us is not None and heli.t_us >= end_us:
             break
-        if not server.can_step():
-            now = time.monotonic()
+        if not server.lockstep:
+            drain()                  # free-running: take the newest commands before each step
+        elif not server.can_step():
+            if receive():            # the needed reply, most of the time
+                continue
+            now = time.monotonic()   # none for POLL_S of wall time
             if waiting_since is None:
                 waiting_since = last_resend = now
             elif now - last_resend >= RESEND_S:
@@ -180,7 +192,6 @@ def _run(sock, server: HilServer, args, stop: _Stop) -> None:
                     print(f"plant: no HIL_ACTUATOR_CONTROLS for sample {server.needed()} "
                           f"(t={heli.t_us / 1e6:.3f} s) from {peer[0]}:{peer[1]} for {args.warn_after:g} s; "
                           f"holding the state and re-sending", flush=True)
-            wait(min(POLL_S, RESEND_S))
             continue
         if waiting_since is not None:
             if warned:
@@ -194,7 +205,8 @@ def _run(sock, server: HilServer, args, stop: _Stop) -> None:
                 wall0, sim0 = now, heli.t_us
             due = wall0 + (heli.t_us - sim0) / 1e6 / speed
             if due - now > 2e-4:
-                select.select([sock], [], [], min(POLL_S, due - now))   # sub-millisecond pacing
+                if select.select([sock], [], [], min(POLL_S, due - now))[0]:   # sub-millisecond pacing
+                    drain()
                 continue
             if now - due > 0.5:        # far behind (machine too slow): re-anchor instead of bursting
                 wall0, sim0 = now, heli.t_us
