@@ -20,6 +20,11 @@ shared machine compare trees in the same run (``--tree DIR`` runs another
 checkout's code with this script's harness).
 
     python benchmarks/sitl.py [--short 20] [--long 80] [--runs 3] [--stage-s 40] [--floor-s 60]
+                              [--baseline TREE] [--repeats 2]
+
+``--baseline TREE`` (a checkout of the code before a change) runs every part
+for that tree too, interleaved with this one, and prints each stage before and
+after: on a loaded machine, compare CPU per sample in the same run only.
 """
 from __future__ import annotations
 
@@ -109,13 +114,27 @@ def floor(tree: Path, sim_s: float) -> dict:
 
 
 def share(us: dict) -> float:
-    """I/O + codec (decode, encode) as a fraction of the process's CPU per sample."""
-    return (us.get("I/O", 0.0) + us.get("decode", 0.0) + us.get("encode", 0.0)) / us["total"]
+    """I/O + codec (decode, encode) as a fraction of the process's CPU per sample, the timers' own cost
+    left out (it is the probe's, not the process's)."""
+    return (us.get("I/O", 0.0) + us.get("decode", 0.0) + us.get("encode", 0.0)) / (us["total"] - us.get("timers", 0.0))
 
 
 def table(name: str, us: dict) -> None:
     print(f"  {name}: " + ", ".join(f"{k} {v:.1f}" for k, v in us.items() if k != "total")
           + f" | total {us['total']:.1f} us/sample; I/O + codec {100 * share(us):.0f} % (goal <= 30 %)")
+
+
+def best(runs: list[dict]) -> dict:
+    """Per stage, the least CPU per sample over repeated runs (the machine's load only adds)."""
+    return {k: min(r[k] for r in runs) for k in runs[0]}
+
+
+def before_after(name: str, mine: dict, base: dict) -> None:
+    print(f"  {name}: {'stage':20s} {'baseline':>9s} {'this':>9s} {'ratio':>6s}")
+    for k in mine:
+        b = base.get(k, 0.0)
+        print(f"  {'':{len(name)}s}  {k:20s} {b:9.1f} {mine[k]:9.1f} {b / mine[k] if mine[k] else 0.0:6.2f}")
+    print(f"  {'':{len(name)}s}  {'I/O + codec share':20s} {100 * share(base):8.0f}% {100 * share(mine):8.0f}%")
 
 
 def main() -> int:
@@ -126,31 +145,55 @@ def main() -> int:
     p.add_argument("--stage-s", type=float, default=40.0, help="simulated seconds of the stage-timer run")
     p.add_argument("--floor-s", type=float, default=60.0, help="simulated seconds of the compute floor")
     p.add_argument("--tree", type=Path, default=ROOT, help="the checkout whose code is measured (default: this one)")
+    p.add_argument("--baseline", type=Path, default=None, metavar="TREE",
+                   help="another checkout measured in the same run, interleaved: before/after per stage")
+    p.add_argument("--repeats", type=int, default=2, help="stage and floor runs per tree (the least CPU is kept)")
     p.add_argument("--skip-whole", action="store_true")
     a = p.parse_args()
     tree = a.tree.resolve()
-    print(f"minirotor SITL benchmark, code from {tree}; {os.cpu_count()} CPUs, {load()}", flush=True)
+    trees = [tree] + ([a.baseline.resolve()] if a.baseline else [])
+    print(f"minirotor SITL benchmark, code from {tree}"
+          + (f", baseline {trees[1]}" if a.baseline else "") + f"; {os.cpu_count()} CPUs, {load()}", flush=True)
     if not a.skip_whole:
         print("1. whole SITL, timed from outside (two --exit-after lengths, start-up cancels):", flush=True)
-        speeds = whole(tree, a.short, a.long, a.runs)
-        med = statistics.median(speeds)
-        print(f"  whole SITL --speedup 0 --sensors report --wind 3,270,1: median x{med:.1f} real time "
-              f"(target 120, at least 80 on a quiet 2-core machine) ({load()})", flush=True)
-    print(f"2. CPU per 120 Hz sample by stage, the real processes over UDP ({a.stage_s:g} simulated s, {load()}):",
-          flush=True)
-    ap, pl = stages(tree, a.stage_s)
-    table("autopilot", ap["us"])
-    table("plant", pl["us"])
-    cpu_bound = max(ap["us"]["total"], pl["us"]["total"])
+        for t in trees:
+            if a.baseline:
+                print(f"  {'baseline' if t != tree else 'this tree'}:", flush=True)
+            speeds = whole(t, a.short, a.long, a.runs)
+            med = statistics.median(speeds)
+            print(f"  whole SITL --speedup 0 --sensors report --wind 3,270,1: median x{med:.1f} real time "
+                  f"(target 120, at least 80 on a quiet 2-core machine) ({load()})", flush=True)
+    print(f"2. CPU per 120 Hz sample by stage, the real processes over UDP ({a.stage_s:g} simulated s, "
+          f"least of {a.repeats}, {load()}):", flush=True)
+    runs: dict = {t: [] for t in trees}
+    for _ in range(a.repeats):
+        for t in trees:                 # interleaved: both trees see the same load
+            runs[t].append(stages(t, a.stage_s))
+    res = {t: (best([r[0]["us"] for r in runs[t]]), best([r[1]["us"] for r in runs[t]])) for t in trees}
+    ap, pl = res[tree]
+    table("autopilot", ap)
+    table("plant", pl)
+    cpu_bound = max(ap["total"], pl["total"])
     print(f"  the busier process bounds a pipelined SITL at x{1e6 / 120 / cpu_bound:.1f} (one core each)", flush=True)
+    if a.baseline:
+        before_after("autopilot", ap, res[trees[1]][0])
+        before_after("plant", pl, res[trees[1]][1])
     print(f"3. compute floor: plant + Vehicle + services in one process, no sockets ({a.floor_s:g} simulated s, "
           f"{load()}):", flush=True)
-    f = floor(tree, a.floor_s)
-    print(f"  {f['sim_s']:g} s in {f['cpu_s']:.2f} CPU s = x{f['x_cpu']:.1f} on one core "
-          f"({1e6 * f['cpu_s'] / f['samples']:.0f} us/sample for both sides); flying: {f['flying']}")
-    print("  autopilot: " + ", ".join(f"{k} {v:.1f}" for k, v in f["autopilot_us"].items()) + " us/sample")
-    print("  plant: " + ", ".join(f"{k} {v:.1f}" for k, v in f["plant_us"].items()) + " us/sample")
-    print(json.dumps({"autopilot_us": ap["us"], "plant_us": pl["us"], "floor": {k: f[k] for k in (
+    fl: dict = {t: [] for t in trees}
+    for _ in range(a.repeats):
+        for t in trees:
+            fl[t].append(floor(t, a.floor_s))
+    for t in trees:
+        f = min(fl[t], key=lambda r: r["cpu_s"])
+        if a.baseline:
+            print(f"  {'baseline' if t != tree else 'this tree'}:")
+        print(f"  {f['sim_s']:g} s in {f['cpu_s']:.2f} CPU s = x{f['x_cpu']:.1f} on one core "
+              f"({1e6 * f['cpu_s'] / f['samples']:.0f} us/sample for both sides); flying: {f['flying']}")
+        print("  autopilot: " + ", ".join(f"{k} {v:.1f}" for k, v in f["autopilot_us"].items()) + " us/sample")
+        print("  plant: " + ", ".join(f"{k} {v:.1f}" for k, v in f["plant_us"].items()) + " us/sample")
+    f = min(fl[tree], key=lambda r: r["cpu_s"])
+    print(json.dumps({"autopilot_us": ap, "plant_us": pl, "floor": {k: f[k] for k in (
         "cpu_s", "x_cpu", "autopilot_us", "plant_us")}}))
     return 0
 

@@ -15,9 +15,11 @@ Two uses, both by :mod:`benchmarks.sitl`:
 
 A stage timer reads ``time.thread_time`` (CPU time: a loaded machine's
 preemptions do not count) before and after a function; the clock's own cost is
-measured and taken off.  What no timer covers (the select loop, recv/sendto,
-bookkeeping) is the process's CPU time (``time.process_time``) minus the timed
-stages: "I/O".
+measured and taken off.  The timers' own cost (about 2.5 us a call on a 2-core
+VM, where ``thread_time`` is a system call) is calibrated on a no-op and shown
+as "timers", not charged to any stage.  What no timer covers (the select loop,
+recv/sendto, bookkeeping) is the process's CPU time (``time.process_time``)
+minus the timed stages and the timers: "I/O".
 """
 from __future__ import annotations
 
@@ -57,12 +59,40 @@ class Stages:
             reads.append(t1 - t0)
         reads.sort()
         self.overhead = reads[len(reads) // 2]      # one clock read, as seen between two reads
+        self.wrapper_cost = self._calibrate()
+
+    def _calibrate(self, n: int = 20000) -> float:
+        """CPU seconds a timer adds around a call, outside what it charges to its stage (median of 5)."""
+        probe = Stages.__new__(Stages)
+        probe.total, probe.calls, probe._stack = defaultdict(float), defaultdict(int), []
+        probe.clock, probe.overhead, probe.wrapper_cost = self.clock, self.overhead, 2 * self.overhead
+
+        class Noop:
+            def f(self):
+                return None
+        raw = Noop().f
+        probe.wrap(Noop, "f", "noop")
+        timed = Noop().f
+        costs = []
+        for _ in range(5):
+            t0 = time.process_time()
+            for _ in range(n):
+                raw()
+            t1 = time.process_time()
+            for _ in range(n):
+                timed()
+            t2 = time.process_time()
+            costs.append(max(0.0, (t2 - t1) - (t1 - t0) - probe.total["noop"]) / n)
+            probe.total["noop"] = 0.0
+        costs.sort()
+        return costs[2]
 
     def wrap(self, owner, attr: str, stage: str) -> None:
         """Replace ``owner.attr`` (a function on a class or module) by a timed one."""
         fn = getattr(owner, attr)
         clock = self.clock
         stack, total, calls, ovh = self._stack, self.total, self.calls, self.overhead
+        nested = getattr(self, "wrapper_cost", 2 * ovh)     # a nested timer's whole cost is not its parent's
 
         def timed(*a, **kw):
             frame = [clock(), 0.0]               # start, time spent in nested timers
@@ -75,7 +105,7 @@ class Stages:
                 total[stage] += dt - frame[1]
                 calls[stage] += 1
                 if stack:
-                    stack[-1][1] += dt + 2 * ovh
+                    stack[-1][1] += dt + nested
 
         timed.__wrapped__ = fn
         setattr(owner, attr, timed)
@@ -162,9 +192,13 @@ def instrument_plant(st: Stages, pre: str = "") -> None:
 
 
 def per_sample_us(st: Stages, cpu_s: float, samples: int, stages, pre: str = "") -> dict:
-    """Stage -> us per sample; I/O = the process's CPU time minus the timed stages."""
+    """Stage -> us per sample; "timers" = what the stage timers themselves cost (calls x the calibrated
+    cost of one); I/O = the process's CPU time minus the timed stages and the timers."""
     out = {k: st.total.get(pre + k, 0.0) * 1e6 / samples for k in stages if k != "I/O"}
-    out["I/O"] = max(0.0, cpu_s * 1e6 / samples - sum(out.values()))
+    calls = sum(v for k, v in st.calls.items() if k.startswith(pre))
+    timers = calls * st.wrapper_cost * 1e6 / samples
+    out["I/O"] = max(0.0, cpu_s * 1e6 / samples - sum(out.values()) - timers)
+    out["timers"] = timers
     out["total"] = cpu_s * 1e6 / samples
     return out
 
@@ -236,6 +270,7 @@ def floor(sim_s: float = 60.0, seed: int = 1, stages: bool = True) -> dict:
                 else:
                     v.texts.clear(), v.current_changes.clear(), v.reached.clear(), v.completed.clear()
         cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
+        cpu -= sum(st.calls.values()) * st.wrapper_cost if stages else 0.0     # the timers' own cost
         alt = v.alt_m
     samples = n
     ap = {k: st.total.get("ap:" + k, 0.0) * 1e6 / samples for k in AP_STAGES if k != "I/O"}
