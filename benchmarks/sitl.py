@@ -78,7 +78,11 @@ def whole(tree: Path, short: float, long: float, runs: int) -> list[float]:
     speeds = []
     for i in range(runs):
         ws, wl = sitl_wall(tree, short), sitl_wall(tree, long)
-        speeds.append((long - short) / max(wl - ws, 1e-6))
+        if wl <= ws:             # the load changed between the two runs: no figure from this pair
+            print(f"  pair {i + 1}: {short:g} s in {ws:.2f} s, {long:g} s in {wl:.2f} s -> no figure "
+                  f"(the longer run was not slower; {load()})", flush=True)
+            continue
+        speeds.append((long - short) / (wl - ws))
         print(f"  pair {i + 1}: {short:g} s in {ws:.2f} s, {long:g} s in {wl:.2f} s -> x{speeds[-1]:.1f} ({load()})",
               flush=True)
     return speeds
@@ -160,8 +164,8 @@ def main() -> int:
             if a.baseline:
                 print(f"  {'baseline' if t != tree else 'this tree'}:", flush=True)
             speeds = whole(t, a.short, a.long, a.runs)
-            med = statistics.median(speeds)
-            print(f"  whole SITL --speedup 0 --sensors report --wind 3,270,1: median x{med:.1f} real time "
+            med = f"x{statistics.median(speeds):.1f}" if speeds else "no figure"
+            print(f"  whole SITL --speedup 0 --sensors report --wind 3,270,1: median {med} real time "
                   f"(target 120, at least 80 on a quiet 2-core machine) ({load()})", flush=True)
     print(f"2. CPU per 120 Hz sample by stage, the real processes over UDP ({a.stage_s:g} simulated s, "
           f"least of {a.repeats}, {load()}):", flush=True)
