@@ -45,8 +45,9 @@ class MissionExecutor:
                 return self._hold(x)
             item = self.mission[self.seq]
             if item.kind == NavKind.CHANGE_SPEED:
-                speed = item.param2
-                self.cruise_m_s = speed if math.isfinite(speed) and speed > 0 else None
+                speed = item.param2                 # common.xml: -1 (or NaN) no change, -2 back to the default
+                if speed == -2 or (math.isfinite(speed) and speed >= 0):
+                    self.cruise_m_s = speed if speed > 0 else None
                 self._advance(x)
                 continue
             if item.kind == NavKind.JUMP:

@@ -151,7 +151,7 @@ class NavKind(Enum):
     LAND = auto()              # p4 yaw deg
     TAKEOFF = auto()           # p4 yaw deg; alt_m the takeoff altitude
     JUMP = auto()              # p1 target seq, p2 repeat count (-1 = forever)
-    CHANGE_SPEED = auto()      # p2 speed m/s (-1 = default)
+    CHANGE_SPEED = auto()      # p2 speed m/s (-1 no change, -2 the default)
 
 
 POSITION_KINDS = frozenset({NavKind.WAYPOINT, NavKind.LOITER_UNLIM, NavKind.LOITER_TIME, NavKind.LAND,

@@ -38,3 +38,27 @@ def pytest_make_collect_report(collector):
     report = outcome.get_result()
     if ci() and report.skipped:
         _fail_skip(report)
+
+
+# The longest files first.  `make test` runs pytest-xdist with --dist loadfile, which hands out whole files in
+# collection order: a long file collected last (tests/missions sorts late) would run alone at the end while the
+# other worker idles.  Measured with --durations; the rest keep their order.
+LONGEST_FIRST = (
+    "missions/test_report_flight.py",
+    "campaign/test_campaign_runs.py",
+    "clients/test_robustness.py",
+    "gui/test_page.py",
+    "missions/test_missions.py",
+    "clients/test_ardupilot_style.py",
+    "gui/test_flight.py",
+    "vehicle/test_flight_figures.py",
+)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+
+    def key(item):
+        path = item.nodeid.split("::", 1)[0]
+        return rank.get(path.removeprefix("tests/"), len(rank))
+    items.sort(key=key)          # stable: within a rank, collection order

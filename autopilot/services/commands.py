@@ -343,12 +343,10 @@ class CommandService:
         kind = 1 if math.isnan(c.p1) else int(c.p1)
         if kind not in (0, 1):
             return (UNSUPPORTED, "change speed: only air (0) and ground (1) speed"), []
-        speed = _opt(c.p2)
-        if speed is not None and speed == -2:
-            return (ACCEPTED, None), []           # -2: no change
-        if speed is not None and speed < 0:
-            speed = None                          # -1: default
-        return self.port.change_speed(speed, kind == 1), []
+        speed = _opt(c.p2)                        # common.xml: -1 no change, -2 back to the default speed
+        if speed is None or speed == -1:
+            return (ACCEPTED, None), []
+        return self.port.change_speed(None if speed == -2 else speed, kind == 1), []
 
     def _set_mission_current(self, c: Command, peer, t_us):
         if self.mission is None or math.isnan(c.p1) or not 0 <= int(c.p1) < len(self.mission.items):

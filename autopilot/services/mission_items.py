@@ -22,7 +22,7 @@ Conventions (interfaces.md 4, PX4):
   NAV_LAND (21)                p4 yaw deg
   NAV_TAKEOFF (22)             p4 yaw deg; alt_m the takeoff altitude
   DO_JUMP (177)                p1 target seq, p2 repeat count (-1 = forever)
-  DO_CHANGE_SPEED (178)        p1 speed type (0 air, 1 ground), p2 speed m/s (-1 = default)
+  DO_CHANGE_SPEED (178)        p1 speed type (0 air, 1 ground), p2 speed m/s (-1 no change, -2 the default)
   ============================ ====================================================
 """
 from __future__ import annotations

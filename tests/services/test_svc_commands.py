@@ -107,7 +107,8 @@ def test_reposition_home_speed(net, gs, gcs, vehicle):
     run(gcs, vehicle, M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 95.0, -86.0, 180.0, expect=D)
     run(gcs, vehicle, M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 34.0, -86.0, 180.0, expect=D)    # 96 km > NAV_DIST_MAX
     assert run(gcs, vehicle, M.MAV_CMD_DO_CHANGE_SPEED, 1, 4.5, -1) == [("change_speed", 4.5, True)]
-    assert run(gcs, vehicle, M.MAV_CMD_DO_CHANGE_SPEED, 0, -1, -1) == [("change_speed", None, False)]
+    assert run(gcs, vehicle, M.MAV_CMD_DO_CHANGE_SPEED, 0, -2, -1) == [("change_speed", None, False)]   # default
+    assert run(gcs, vehicle, M.MAV_CMD_DO_CHANGE_SPEED, 1, -1, -1) == []                  # -1: no change
     run(gcs, vehicle, M.MAV_CMD_DO_CHANGE_SPEED, 2, 1.0, expect=U)
 
 
