@@ -13,6 +13,7 @@
   vehicle flies by, and times it out (sticks centre, then the RC failsafe).
   A position target while in ArduCopter's GUIDED (AUTO.LOITER here, in the
   air) switches to OFFBOARD, which flies it.
+* SET_ATTITUDE_TARGET is refused with a STATUSTEXT (no attitude offboard here).
 * :class:`GcsTracker` keeps when each link last saw a ground-station
   HEARTBEAT, for the vehicle's GCS-loss failsafe (in the time passed in).
 """
@@ -122,7 +123,7 @@ class GcsTracker:
 
 class MiscService:
     MESSAGES = ("TIMESYNC", "PING", "FILE_TRANSFER_PROTOCOL", "MANUAL_CONTROL", "RC_CHANNELS_OVERRIDE",
-                "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT", "HEARTBEAT")
+                "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT", "SET_ATTITUDE_TARGET", "HEARTBEAT")
 
     TEXT_EVERY_US = 1_000_000
 
@@ -174,6 +175,9 @@ class MiscService:
             return [(peer, r)] if r is not None else []
         elif t == "FILE_TRANSFER_PROTOCOL":
             return [(peer, ftp_nak(msg, peer))]
+        elif t == "SET_ATTITUDE_TARGET":           # no attitude offboard here: said, not silently dropped
+            return self._refuse(t, validate.Refusal("type_mask", "SET_ATTITUDE_TARGET: not supported; fly OFFBOARD "
+                                                    "with SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT"), peer, t_us)
         elif t in validate.MESSAGES and (r := validate.check_message(msg, self.limits())) is not None:
             return self._refuse(t, r, peer, t_us)
         elif t == "MANUAL_CONTROL":

@@ -196,3 +196,12 @@ def test_land_with_zero_position_accepted(world):
     assert c.ack(M.MAV_CMD_NAV_LAND).result == M.MAV_RESULT_ACCEPTED and v.calls == [("land",)]
     c.command_long(M.MAV_CMD_NAV_LAND, 0, 0, 0, INF)
     assert c.ack(M.MAV_CMD_NAV_LAND).result == M.MAV_RESULT_DENIED and "param4 (yaw)" in texts(c)
+
+
+def test_attitude_targets_refused_with_a_text_not_dropped_silently(world):
+    net, c, v, _ = world
+    for q in ((1.0, 0.0, 0.0, 0.0), (NAN, INF, 0.0, 0.0)):
+        c.send(M.MAVLink_set_attitude_target_message(0, 1, 1, 0, q, 0.0, 0.0, 0.0, 0.5))
+    assert v.inputs == [] and v.calls == []
+    assert "SET_ATTITUDE_TARGET: not supported" in texts(c)
+    assert net.gs.misc.refused == 2
