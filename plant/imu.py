@@ -161,15 +161,18 @@ class InertialSensors:
         self.psi_prev = 0.0
 
     def _noise(self) -> list:
-        """The next sample's sub-sample noise through W: ``rows`` rows of 6, flat."""
-        if self._nzi >= len(self._nz):
+        """The next sample's sub-sample noise through W: ``rows`` rows of 6, flat.
+
+        Blocks are flat lists (one object for the garbage collector; see plant.sensors.NoiseBlock).
+        """
+        i, m = self._nzi, 6 * self.rows
+        if i >= len(self._nz):
             z = self.rng.standard_normal((_ROWS, self.n, 6)) * self.sig
             z[:, :, 3:] += self.g_sens * z[:, :, :3]
-            self._nz = np.einsum("rj,kjc->krc", self._wu, z).reshape(_ROWS, 6 * self.rows).tolist()
-            self._nzi = 0
-        out = self._nz[self._nzi]
-        self._nzi += 1
-        return out
+            self._nz = np.einsum("rj,kjc->krc", self._wu, z).ravel().tolist()
+            i = 0
+        self._nzi = i + m
+        return self._nz[i:i + m]
 
     def sample(self, f_b, w_b, psi: float, om_ratio: float):
         """(accel m/s^2, gyro rad/s) at the HIL rate; ``psi`` the rotor azimuth at the sample time."""
@@ -190,14 +193,14 @@ class InertialSensors:
         self.psi_prev = psi
         gb = self.gyro_bias
         if self.rw_kick:
-            if self._rwi >= len(self._rw):
-                self._rw = (self.rng.standard_normal((_ROWS, 3)) * self.rw_kick).tolist()
-                self._rwi = 0
-            z = self._rw[self._rwi]
-            self._rwi += 1
-            gb[0] += z[0]
-            gb[1] += z[1]
-            gb[2] += z[2]
+            i, rw = self._rwi, self._rw
+            if i >= len(rw):
+                rw = self._rw = (self.rng.standard_normal((_ROWS, 3)) * self.rw_kick).ravel().tolist()
+                i = 0
+            self._rwi = i + 3
+            gb[0] += rw[i]
+            gb[1] += rw[i + 1]
+            gb[2] += rw[i + 2]
         ab = self.accel_bias
         return ((a[0] + ab[0], a[1] + ab[1], a[2] + ab[2]), (a[3] + gb[0], a[4] + gb[1], a[5] + gb[2]))
 

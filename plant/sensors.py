@@ -34,20 +34,25 @@ _WASH_TAU_S = 0.2
 
 
 class NoiseBlock:
-    """Standard normal rows of width ``k``, drawn ``BLOCK`` rows at a time, as Python lists."""
+    """Standard normal rows of width ``k``, drawn ``BLOCK`` rows at a time, as Python lists.
+
+    A block is kept as one flat list (one object for the garbage collector, not
+    one per row: a block of row lists made the collector's full pass over the
+    interpreter's ~80 000 objects come every few thousand samples).
+    """
 
     def __init__(self, rng: np.random.Generator, k: int):
         self.rng, self.k = rng, k
-        self.rows: list = []
+        self.flat: list = []
         self.i = 0
 
     def next(self) -> list:
-        if self.i >= len(self.rows):
-            self.rows = self.rng.standard_normal((BLOCK, self.k)).tolist()
-            self.i = 0
-        row = self.rows[self.i]
-        self.i += 1
-        return row
+        i, k = self.i, self.k
+        if i >= len(self.flat):
+            self.flat = self.rng.standard_normal((BLOCK, k)).ravel().tolist()
+            i = 0
+        self.i = i + k
+        return self.flat[i:i + k]
 
 
 class Imu:
