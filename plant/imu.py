@@ -167,9 +167,10 @@ class InertialSensors:
         """
         i, m = self._nzi, 6 * self.rows
         if i >= len(self._nz):
-            z = self.rng.standard_normal((_ROWS, self.n, 6)) * self.sig
+            z = self.rng.standard_normal((_ROWS, self.n, 6))
+            z *= self.sig
             z[:, :, 3:] += self.g_sens * z[:, :, :3]
-            self._nz = np.einsum("rj,kjc->krc", self._wu, z).ravel().tolist()
+            self._nz = np.matmul(self._wu, z).ravel().tolist()       # (rows, n) @ (n, 6) per sample
             i = 0
         self._nzi = i + m
         return self._nz[i:i + m]
@@ -251,7 +252,7 @@ def _make_core(M, ns: int, amp, harm, K, inv_dth: float, vib: bool, white: bool)
             outs.append(f"o{r}_{c}")
     lines.append(f"    return ({', '.join(outs[:6])},), [{', '.join(outs[6:])}]")
     exec("\n".join(lines), ns_env)  # noqa: S102 - generated from the fixed template above
-    return ns_env["core"]
+    return ns_env.pop("core")        # (not left in its own globals: no reference cycle)
 
 
 def alias_hz(f_hz: float, fs_hz: float) -> float:
