@@ -177,11 +177,12 @@ def _run(sock, server: HilServer, args, stop: _Stop) -> None:
         if not server.lockstep:
             drain()                  # free-running: take the newest commands before each step
         elif not server.can_step():
-            if receive():            # the needed reply, most of the time
+            got = receive()
+            if got and server.can_step():    # the needed reply, most of the time
                 continue
-            now = time.monotonic()   # none for POLL_S of wall time
-            if waiting_since is None:
-                waiting_since = last_resend = now
+            now = time.monotonic()
+            if waiting_since is None:        # silent since the read began (POLL_S ago) or since now
+                waiting_since = last_resend = now if got else now - POLL_S
             elif now - last_resend >= RESEND_S:
                 last_resend = now
                 for buf in server.unanswered():
