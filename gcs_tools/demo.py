@@ -14,6 +14,10 @@ waits for the landing.  The whole run is recorded to ``DIR/report-flight.tlog``;
 then ``DIR`` gets Figs. 21-24, the estimated-vs-true attitude figure and
 ``summary.json`` / ``summary.txt`` (95 % horizontal error from the target, the
 altitude band and the attitude RMS error against truth, over the hover window).
+The script streams SIM_STATE at the plant's 30 Hz and ATTITUDE at 60 Hz, so that
+each truth sample meets the estimate of the same sample: at the default 4 Hz the
+truth, interpolated, misses the hover's 1.5 Hz attitude motion by about 2 deg RMS
+(:func:`gcs_tools.plots.attitude_error`).
 
 The simulator runs in lockstep at ``--speedup`` on free 127.0.0.1 ports and
 every process it started is ended by PID (:mod:`gcs_tools.testing`).  With
@@ -27,10 +31,12 @@ import sys
 import time
 from pathlib import Path
 
+from link import hil
 from link.geo import geodetic_to_ned, ned_to_geodetic
+from link.mavlink import mavlink
 from link.units import FT_M
 
-from .errors import GcsError, NoVehicle, Timeout
+from .errors import CommandRejected, GcsError, NoVehicle, Timeout
 from .mission import Home
 
 START_N_FT, START_E_FT = 60.0, -8.0        # start relative to the target (report): 60 ft N, 8 ft W
@@ -39,6 +45,8 @@ CIRCLE_FT = 20.0           # the report's circle, 20 ft in diameter (Sec. VI.F)
 ARRIVAL_FT = 20.0          # "arrived": within 20 ft of the target
 SETTLE_S = 10.0            # after arrival, before the hover window opens
 HEADING_DEG = -142.0       # the report's desired heading psi_DES
+TRUTH_HZ = hil.DEFAULT_TRUTH_RATE_HZ     # SIM_STATE as often as the plant sends it (30 Hz)
+ATTITUDE_HZ = 60.0                       # the fastest telemetry rate: every other 120 Hz sample
 
 
 def target_from_home(home: Home) -> Home:
@@ -80,6 +88,13 @@ def fly_report_flight(v, hover_s: float = 60.0, log=print, phases: dict | None =
     v.wait_armable(timeout_sim_s=120.0)
     if "TLM_NVF_SEL" in v.param_list(timeout_s=10.0):
         v.param_set("TLM_NVF_SEL", 2)    # stream every control variable (alt_ref, psi_ref) for the figures
+    # the estimate against the truth of the same instant: truth at the plant's rate, the estimate on every
+    # other sample, so each truth sample has the estimate of its own sample (no interpolation of either)
+    for msg_id, hz in ((mavlink.MAVLINK_MSG_ID_SIM_STATE, TRUTH_HZ), (mavlink.MAVLINK_MSG_ID_ATTITUDE, ATTITUDE_HZ)):
+        try:
+            v.set_message_interval(msg_id, hz)
+        except CommandRejected as e:         # a vehicle without it: compared at the sparser stream's times
+            log(f"stream rate not set ({e}); the attitude is compared at the sparser stream's times")
     home = v.home_or_request()
     target = target_from_home(home)
     phases.update(home=[home.lat_deg, home.lon_deg, home.alt_m], target=[target.lat_deg, target.lon_deg])

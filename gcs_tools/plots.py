@@ -191,18 +191,33 @@ def summarize(log: FlightLog, target: Home | None = None, window: tuple[float, f
             "altitude_error_max_ft": float(np.abs(alt_rel - alt_desired_m).max() / FT_M),
             "samples": int(sel.sum()),
         })
-    if len(log.attitude) and len(log.truth):
-        ta, est = log.attitude.t_s, log.attitude.v
-        sel = _in(ta, window) & (ta >= log.truth.t_s[0]) & (ta <= log.truth.t_s[-1])
-        if sel.any():
-            rms = {}
-            for k, name in enumerate(("roll", "pitch", "yaw")):
-                tv = np.unwrap(log.truth.v[:, k])
-                true_i = np.interp(ta[sel], log.truth.t_s, tv)
-                err = wrap_pi(est[sel, k] - true_i)
-                rms[name] = float(np.degrees(np.sqrt(np.mean(err ** 2))))
-            out["attitude_rms_error_deg"] = rms
+    t_err, err = attitude_error(log)
+    sel = _in(t_err, window)
+    if sel.any():
+        rms = np.degrees(np.sqrt(np.mean(err[sel] ** 2, axis=0)))
+        out["attitude_rms_error_deg"] = {name: float(rms[k]) for k, name in enumerate(("roll", "pitch", "yaw"))}
     return out
+
+
+def attitude_error(log: FlightLog) -> tuple[np.ndarray, np.ndarray]:
+    """(times s, (N, 3) estimated - true roll, pitch, yaw in rad, wrapped) where both series overlap.
+
+    Compared at the times of the sparser series, the denser one interpolated to them: interpolating
+    a sparse series adds its own error (truth at 4 Hz interpolated onto a 12 Hz estimate reads about
+    2 deg of hover motion as estimator error).  The report flight streams the truth at the plant's
+    30 Hz and the estimate at 60 Hz, so nearly every truth sample meets the estimate of its own sample.
+    """
+    if not (len(log.attitude) and len(log.truth)):
+        return np.zeros(0), np.zeros((0, 3))
+    est, tru = log.attitude, log.truth
+    if len(tru.t_s) <= len(est.t_s):
+        t, sparse, dense, sign = tru.t_s, tru.v[:, :3], est, -1.0
+    else:
+        t, sparse, dense, sign = est.t_s, est.v[:, :3], tru, 1.0
+    sel = (t >= dense.t_s[0]) & (t <= dense.t_s[-1])
+    t = t[sel]
+    other = np.column_stack([np.interp(t, dense.t_s, np.unwrap(dense.v[:, k])) for k in range(3)])
+    return t, wrap_pi(sign * (sparse[sel] - other))
 
 
 # ---------------------------------------------------------------------------------------
@@ -313,11 +328,10 @@ def plot_flight(log: FlightLog, out_dir: str | Path, target: Home | None = None,
         ax.grid(True)
         ax.legend(loc="best", fontsize="small")
     ax = axes[3]
-    if len(log.attitude) and len(log.truth):
-        ta = log.attitude.t_s
+    t_err, err = attitude_error(log)
+    if len(t_err):
         for k, name in enumerate(("roll", "pitch", "yaw")):
-            tv = np.interp(ta, log.truth.t_s, np.unwrap(log.truth.v[:, k]))
-            ax.plot(ta, np.degrees(wrap_pi(log.attitude.v[:, k] - tv)), lw=0.8, label=name)
+            ax.plot(t_err, np.degrees(err[:, k]), lw=0.8, label=name)
         ax.legend(loc="best", fontsize="small")
     ax.set(xlabel="time (s)", ylabel="error (deg)")
     ax.grid(True)
