@@ -36,6 +36,7 @@ from typing import Callable, Iterable
 from link.mavlink import mavlink, mavutil
 
 from .errors import GcsError, NoVehicle, Timeout
+from .linkstats import LinkCounter
 from ._common import GCS_SYSTEM_ID, _op, _text, param_value
 from .operations import Operations
 from .waits import Waits
@@ -72,6 +73,7 @@ class Vehicle(Operations, TelemetryView, Waits):
         self._latest: dict[str, object] = {}
         self._counts: collections.Counter = collections.Counter()
         self._rx_total = 0
+        self.link_stats = LinkCounter()     # frames received and lost on this link, all types, all senders
         self._sim_time_s: float | None = None
         self._statustexts: collections.deque = collections.deque(maxlen=200)
         self._named: dict[str, NamedValue] = {}
@@ -227,7 +229,10 @@ class Vehicle(Operations, TelemetryView, Waits):
 
     def _handle(self, msg) -> None:
         mtype = msg.get_type()
-        if mtype == "BAD_DATA" or mtype.startswith("UNKNOWN"):
+        if mtype == "BAD_DATA":
+            return
+        self.link_stats.feed((msg.get_srcSystem(), msg.get_srcComponent()), msg.get_seq())   # every frame counts
+        if mtype.startswith("UNKNOWN"):
             return
         self._log(msg)
         src, comp = msg.get_srcSystem(), msg.get_srcComponent()

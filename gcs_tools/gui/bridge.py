@@ -31,6 +31,11 @@ STREAMS_HZ = {
     mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 10.0, mavlink.MAVLINK_MSG_ID_SCALED_IMU: 10.0,
     mavlink.MAVLINK_MSG_ID_SCALED_PRESSURE: 5.0, mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: 5.0,
 }
+# the types the frames are built from (the link panel's counts come from every frame: Vehicle.link_stats)
+TAPPED = ("ATTITUDE", "LOCAL_POSITION_NED", "PARAM_VALUE", "HEARTBEAT", "SIM_STATE", "GLOBAL_POSITION_INT",
+          "SYS_STATUS", "GPS_RAW_INT", "SCALED_IMU", "SCALED_PRESSURE", "NAMED_VALUE_FLOAT", "MISSION_CURRENT",
+          "MISSION_ITEM_REACHED", "STATUSTEXT", "EXTENDED_SYS_STATE", "HOME_POSITION", "VFR_HUD", "COMMAND_ACK",
+          "MISSION_ACK", "SERVO_OUTPUT_RAW", "BATTERY_STATUS", "ATTITUDE_QUATERNION", "CURRENT_MODE")
 RECONNECT_TCP_S = 5.0
 MAX_EVENTS = 500
 
@@ -72,11 +77,7 @@ class Bridge:
 
     def _open_vehicle(self) -> None:
         v = Vehicle.open(self.url, target_system=self.target_system)
-        cm = v.listen("ATTITUDE", "LOCAL_POSITION_NED", "PARAM_VALUE", "HEARTBEAT", "SIM_STATE",
-                      "GLOBAL_POSITION_INT", "SYS_STATUS", "GPS_RAW_INT", "SCALED_IMU", "SCALED_PRESSURE",
-                      "NAMED_VALUE_FLOAT", "MISSION_CURRENT", "MISSION_ITEM_REACHED", "STATUSTEXT",
-                      "EXTENDED_SYS_STATE", "HOME_POSITION", "VFR_HUD", "COMMAND_ACK", "MISSION_ACK",
-                      "SERVO_OUTPUT_RAW", "BATTERY_STATUS", "ATTITUDE_QUATERNION", "CURRENT_MODE")
+        cm = v.listen(*TAPPED)
         self._tap = cm.__enter__()
         self._tap_cm, self.vehicle = cm, v
 

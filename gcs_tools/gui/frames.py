@@ -21,6 +21,8 @@ import math
 
 from link.units import FT_M, wrap_pi
 
+from ..linkstats import LinkCounter
+
 ATT_COLS = ("t", "roll", "pitch", "yaw", "roll_sp", "pitch_sp", "yaw_sp", "roll_true", "pitch_true", "yaw_true",
             "err_roll", "err_pitch", "err_yaw", "alt", "alt_sp", "alt_true")
 TRAJ_COLS = ("t", "north_ft", "east_ft", "north_true_ft", "east_true_ft")
@@ -75,54 +77,52 @@ def target_ne_m(named: dict, pos_ne, mode: str | None, mission_rows: list, missi
 
 
 class LinkMonitor:
-    """Messages per second, age of the last one, and packets lost (MAVLink sequence gaps), wall time."""
+    """Link health for the page, wall time: status, messages per second, frames lost, age of the last message.
+
+    The counts are the Vehicle's :class:`gcs_tools.linkstats.LinkCounter`,
+    which sees every frame on the link; the tap the frames are built from
+    holds only the types the page shows, and counting sequence gaps there
+    would call every other type lost.
+    """
+
+    RATE_WINDOW_S = 2.0
 
     def __init__(self):
-        self.times: collections.deque = collections.deque(maxlen=4000)
-        self.last_seq: dict = {}
-        self.received = 0
-        self.lost = 0
-        self.ever = False
+        self.last_wall: float | None = None
+        self.counts: collections.deque = collections.deque()    # (wall, frames received) at each state()
         self.losses = 0           # how often the link was lost
         self._was_ok = False
 
-    def feed(self, msg, wall: float) -> None:
-        self.times.append(wall)
-        self.ever = True
-        key = (msg.get_srcSystem(), msg.get_srcComponent())
-        seq = msg.get_seq()
-        last = self.last_seq.get(key)
-        if last is not None:
-            gap = (seq - last - 1) % 256
-            if gap < 128:                    # a larger jump is a restart, not loss
-                self.lost += gap
-        self.last_seq[key] = seq
-        self.received += 1
+    def feed(self, wall: float) -> None:
+        """A message arrived at ``wall``."""
+        self.last_wall = wall
 
     def age_s(self, wall: float) -> float | None:
         """Seconds since the last message (None before the first); safe from any thread."""
-        try:
-            return wall - self.times[-1]
-        except IndexError:
-            return None
+        last = self.last_wall
+        return None if last is None else wall - last
 
-    def state(self, wall: float) -> dict:
+    def state(self, wall: float, counter: LinkCounter) -> dict:
         """Status, rate and loss for the page (called by one thread: the server's loop)."""
-        while self.times and wall - self.times[0] > 2.0:
-            self.times.popleft()
-        age = wall - self.times[-1] if self.times else None
-        if not self.ever:
+        if self.counts and counter.received < self.counts[-1][1]:
+            self.counts.clear()                                  # a new Vehicle (the link was re-opened)
+        self.counts.append((wall, counter.received))
+        while len(self.counts) > 2 and wall - self.counts[1][0] >= self.RATE_WINDOW_S:
+            self.counts.popleft()
+        n0, span = self.counts[0][1], wall - self.counts[0][0]
+        age = self.age_s(wall)
+        if age is None:
             status = "waiting"
-        elif age is not None and age <= LINK_LOST_S:
+        elif age <= LINK_LOST_S:
             status = "ok"
         else:
             status = "lost"
         if self._was_ok and status == "lost":
             self.losses += 1
         self._was_ok = status == "ok"
-        total = self.received + self.lost
-        return {"status": status, "age_s": _fin(age, 2), "rx_hz": round(len(self.times) / 2.0, 1),
-                "loss_pct": round(100.0 * self.lost / total, 2) if total else 0.0, "losses": self.losses}
+        return {"status": status, "age_s": _fin(age, 2),
+                "rx_hz": round((counter.received - n0) / span, 1) if span > 0 else 0.0,
+                "loss_pct": round(counter.loss_pct(), 2), "lost": counter.lost, "losses": self.losses}
 
 
 class FrameBuilder:
@@ -138,7 +138,7 @@ class FrameBuilder:
 
     def feed(self, msg, wall: float, v) -> None:
         """One message from the tap; ``v`` is the :class:`Vehicle` (home, named values, truth)."""
-        self.link.feed(msg, wall)
+        self.link.feed(wall)
         mtype = msg.get_type()
         if mtype == "ATTITUDE":
             self._attitude(msg, v)
@@ -181,7 +181,8 @@ class FrameBuilder:
         """The latest values and the samples since the last frame (which are then forgotten)."""
         att, traj = self.att_rows, self.traj_rows
         self.att_rows, self.traj_rows = [], []
-        state = {"link": self.link.state(wall), "t_sim": _fin(v.sim_time_s, 3), "system": v.target_system or None,
+        state = {"link": self.link.state(wall, v.link_stats), "t_sim": _fin(v.sim_time_s, 3),
+                 "system": v.target_system or None,
                  "mode": v.mode, "armed": v.armed, "prearm": v.prearm_ok,
                  "landed": LANDED.get(v.landed_state) if v.landed_state is not None else None,
                  "calibration": calibration}

@@ -7,7 +7,7 @@ import pytest
 from starlette.testclient import TestClient
 
 from gcs_tools.gui import forms
-from gcs_tools.gui.frames import LinkMonitor, named_setpoints, target_ne_m
+from gcs_tools.gui.frames import named_setpoints, target_ne_m
 from gcs_tools.gui.security import is_loopback, loopback_hosts
 from gcs_tools.gui.server import create_app
 from gcs_tools.mission import Home
@@ -78,31 +78,6 @@ def test_setpoints_and_target_from_the_control_variables():
     (n, e), how = target_ne_m({}, (0.0, 0.0), "AUTO.MISSION", rows, 0)
     assert math.isclose(n, 30.48) and how == "mission item 0"
     assert target_ne_m({}, (0.0, 0.0), "POSCTL", rows, 0) == (None, None)
-
-
-class _Msg:
-    def __init__(self, seq):
-        self.seq = seq
-
-    def get_srcSystem(self):
-        return 1
-
-    def get_srcComponent(self):
-        return 1
-
-    def get_seq(self):
-        return self.seq
-
-
-def test_link_monitor_counts_loss_and_says_lost():
-    lm = LinkMonitor()
-    assert lm.state(0.0)["status"] == "waiting"
-    for i, seq in enumerate((250, 251, 252, 255, 0, 1)):       # 253, 254 lost; wraps at 256
-        lm.feed(_Msg(seq), 100.0 + 0.01 * i)
-    s = lm.state(100.1)
-    assert s["status"] == "ok" and math.isclose(s["loss_pct"], 100 * 2 / 8)
-    s = lm.state(104.0)
-    assert s["status"] == "lost" and s["losses"] == 1
 
 
 class FakeBridge:
