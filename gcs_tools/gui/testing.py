@@ -19,6 +19,11 @@ from typing import Iterator
 from ..testing import end_processes
 
 ROOT = Path(__file__).resolve().parents[2]
+# Chromium for the browser tests and benchmarks/gui.py: headless as root, no GPU; and none of its background
+# connections, which this machine's closed network refuses (Playwright passes the first four itself too;
+# --disable-quic halves the failed look-ups of accounts.google.com that a start still makes)
+CHROMIUM_ARGS = ("--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic")
 
 
 def start_gui(connect_url: str, *extra: str, timeout_s: float = 20.0) -> tuple[subprocess.Popen, str]:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs_tools.gui.testing import gui_process
+from gcs_tools.gui.testing import CHROMIUM_ARGS, gui_process
 from gcs_tools.testing import free_udp_port, sitl
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -64,7 +64,7 @@ def browser(chromium_path):
         _need("playwright is not installed (pip install -e '.[test]')")
     with sync_playwright() as pw:
         b = pw.chromium.launch(executable_path=chromium_path, headless=True,
-                               args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
+                               args=list(CHROMIUM_ARGS))
         yield b
         b.close()
 
