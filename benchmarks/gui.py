@@ -4,13 +4,15 @@ Real processes (``minirotor sitl`` at 1x, ``minirotor gui``), headless system
 Chromium driven by Playwright.  Printed: time to interactive (navigation to
 the first frame drawn, median of 3 loads), telemetry to screen (the wall time
 an ATTITUDE reached an independent pymavlink client against the wall time the
-page showed the same message: median, 95 %, max), plot frames per second, and
-the gain-edit round trip (the click to the vehicle's echo shown in the row,
-median of 5), and the load average.  Targets (issue 13): interactive within
-2 s, telemetry to screen within 200 ms, plots at 20 frames/s or more, a gain
-edit round trip within 1 s.  Screenshots in the hover
-and in the mission go to ``--out`` (default out/gui-bench); ``--docs`` also
-writes small copies to docs/img/.
+page showed the same message: median, 95 %, max), plot frames per second (and
+frames received), the render cost (CPU milliseconds of Chromium's renderer and
+GPU processes per plot frame, less sensitive to the machine's load than
+frames/s, and the page's own JavaScript time per render), the gain-edit round
+trip (the click to the vehicle's echo shown in the row, median of 5), and the
+load average.  Targets (issue 13): interactive within 2 s, telemetry to screen
+within 200 ms, plots at 20 frames/s or more, a gain edit round trip within
+1 s.  Screenshots in the hover and in the mission go to ``--out`` (default
+out/gui-bench); ``--docs`` also writes small copies to docs/img/.
 
     python benchmarks/gui.py [--out DIR] [--docs] [--window-s 8]
 """
@@ -24,23 +26,46 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, ".")
-from gcs_tools.gui.testing import gui_process  # noqa: E402
-from gcs_tools.testing import free_udp_port, sitl  # noqa: E402
+from gcs_tools.gui.testing import CHROMIUM_ARGS, gui_process  # noqa: E402
+from gcs_tools.testing import descendants, free_udp_port, sitl  # noqa: E402
 from link.mavlink import mavlink  # noqa: E402
 from tests.gui.mavclient import MavClient  # noqa: E402
 
 CHROMIUM = os.environ.get("MINIROTOR_CHROMIUM", "/usr/bin/chromium")
 
 
+def chromium_cpu_s() -> float:
+    """CPU seconds (user + system) of this process's Chromium renderers and GPU process, from /proc (Linux)."""
+    total = 0.0
+    for pid, _ in descendants(os.getpid()):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                cmd = f.read()
+            with open(f"/proc/{pid}/stat") as f:
+                stat = f.read()
+        except OSError:
+            continue
+        if b"--type=renderer" in cmd or b"--type=gpu-process" in cmd:
+            fields = stat[stat.rindex(")") + 2:].split()
+            total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    return total
+
+
+PAGE_COUNTERS = "({p: __gui.plot_frames, f: __gui.frames_rx, r: __gui.renders, ms: __gui.render_ms, shown: __gui.shown})"
+
+
 def measure(page, client, v, window_s: float) -> dict:
-    m0 = page.evaluate("({p: window.__gui.plot_frames, n: window.__gui.shown.length})")
-    w0 = time.monotonic()
+    m0 = page.evaluate(PAGE_COUNTERS)
+    c0, w0 = chromium_cpu_s(), time.monotonic()
     v.wait_sim_s(window_s)
-    m1 = page.evaluate("({p: window.__gui.plot_frames, shown: window.__gui.shown})")
-    wall = time.monotonic() - w0
-    lat = sorted(shown - client.attitude_wall[t] * 1000.0 for t, shown in m1["shown"][m0["n"]:]
+    m1 = page.evaluate(PAGE_COUNTERS)
+    c1, wall = chromium_cpu_s(), time.monotonic() - w0
+    lat = sorted(shown - client.attitude_wall[t] * 1000.0 for t, shown in m1["shown"][len(m0["shown"]):]
                  if t in client.attitude_wall)
-    out = {"fps": (m1["p"] - m0["p"]) / wall, "n": len(lat), "load": os.getloadavg()[0]}
+    plots = max(m1["p"] - m0["p"], 1)
+    out = {"fps": (m1["p"] - m0["p"]) / wall, "rx": (m1["f"] - m0["f"]) / wall, "n": len(lat),
+           "cpu_ms": 1000.0 * (c1 - c0) / plots, "js_ms": (m1["ms"] - m0["ms"]) / max(m1["r"] - m0["r"], 1),
+           "load": os.getloadavg()[0]}
     if lat:
         out.update(median=statistics.median(lat), p95=lat[int(0.95 * (len(lat) - 1))], max=lat[-1])
     return out
@@ -67,10 +92,10 @@ def gain_round_trip_ms(page, name: str = "ATT_KP", n: int = 5) -> list[float]:
 
 
 def line(what: str, m: dict) -> str:
-    if not m["n"]:
-        return f"{what:<9} no ATTITUDE matched"
-    return (f"{what:<9} telemetry to screen median {m['median']:4.0f} ms, 95 % {m['p95']:4.0f} ms, max "
-            f"{m['max']:4.0f} ms ({m['n']} msgs); plots {m['fps']:4.1f} frames/s; load {m['load']:.1f}")
+    lat = (f"telemetry to screen median {m['median']:4.0f} ms, 95 % {m['p95']:4.0f} ms, max {m['max']:4.0f} ms "
+           f"({m['n']} msgs)") if m["n"] else "telemetry to screen: no ATTITUDE matched"
+    return (f"{what:<9} {lat}; plots {m['fps']:4.1f} frames/s (frames received {m['rx']:4.1f}/s), render cost "
+            f"{m['cpu_ms']:4.1f} ms CPU per plot frame (JS {m['js_ms']:3.1f} ms); load {m['load']:.1f}")
 
 
 def small_png(src: Path, dst: Path) -> None:
@@ -99,7 +124,7 @@ def main() -> int:
                 gui_process(f"udpin:127.0.0.1:{gui_port}") as url, sync_playwright() as pw:
             client.wait_connected()
             client.stream(mavlink.MAVLINK_MSG_ID_ATTITUDE, 120.0)     # every tick, so every shown one matches
-            browser = pw.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu"])
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=list(CHROMIUM_ARGS))
             page = browser.new_page(viewport={"width": 1400, "height": 1000}, bypass_csp=True)   # string waits
             v.wait_sim_s(2.0)
             ready = []

@@ -93,10 +93,18 @@ def create_app(bridge: Bridge, *, token: str | None = None, allowed_hosts: froze
     files = static_files()
 
     async def broadcast():
+        """A frame every ``frame_period_s`` on a fixed schedule (the poll's own time is not added to the
+        period); the ticks missed while the loop was late are skipped, not sent in a burst."""
+        loop = asyncio.get_running_loop()
+        due = loop.time()
         while True:
             for msg in bridge.poll():
                 hub.publish(dumps(msg))
-            await asyncio.sleep(frame_period_s)
+            due += frame_period_s
+            now = loop.time()
+            while due <= now:
+                due += frame_period_s
+            await asyncio.sleep(due - now)
 
     @contextlib.asynccontextmanager
     async def lifespan(app):

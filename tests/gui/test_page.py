@@ -94,6 +94,7 @@ def test_latency_and_frame_rate_measured(rig, page):
            f"{(m1['f'] - m0['f']) / wall:.1f}/s, page renders {(m1['r'] - m0['r']) / wall:.1f}/s taking "
            f"{(m1['ms'] - m0['ms']) / max(1, m1['r'] - m0['r']):.1f} ms each; "
            f"{os.getloadavg()[0]:.1f} load average on {os.cpu_count()} cores")
+    report(f"link panel: {_text(page, '#link-detail')}")
 
 
 def test_gain_edit_round_trips(rig, page):

@@ -6,9 +6,10 @@ import {Plots} from "./plots.js";
 import {Params} from "./params.js";
 import {Mission} from "./mission.js";
 import {Controls} from "./controls.js";
+import {el, setClass, setText} from "./dom.js";
 
 const $ = s => document.querySelector(s);
-const field = name => document.querySelector('[data-field="' + name + '"]');
+const field = name => el('[data-field="' + name + '"]');
 const f = (v, nd = 1) => (v === null || v === undefined) ? "-" : Number(v).toFixed(nd);
 const SEVERITY = ["EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG"];
 
@@ -80,58 +81,57 @@ function render() {
   const s = state;
   metrics.renders++;
   const L = s.link || {status: "waiting"};
-  const link = $("#link");
-  link.className = "link-" + L.status;
-  $("#link-status").textContent = L.status === "ok" ? "ok" : L.status === "lost" ? "LOST" : "waiting for the vehicle";
-  $("#link-detail").textContent = L.status === "waiting" ? (s.error || s.url || "") :
+  setClass("#link", "link-" + L.status);
+  setText("#link-status", L.status === "ok" ? "ok" : L.status === "lost" ? "LOST" : "waiting for the vehicle");
+  setText("#link-detail", L.status === "waiting" ? (s.error || s.url || "") :
     (L.rx_hz ?? 0) + " msg/s, loss " + f(L.loss_pct, 1) + " %" + (L.status === "lost" ? ", silent " + f(L.age_s, 1) + " s, reconnecting" : "") +
-    (L.losses ? ", lost " + L.losses + "x" : "");
-  $("#sysid").textContent = s.system ?? "?";
-  $("#tsim").textContent = f(s.t_sim, 1);
-  field("mode").textContent = s.mode ?? "?";
+    (L.losses ? ", lost " + L.losses + "x" : ""));
+  setText("#sysid", String(s.system ?? "?"));
+  setText("#tsim", f(s.t_sim, 1));
+  setText(field("mode"), s.mode ?? "?");
   const armed = field("armed");
-  armed.textContent = s.armed === true ? "ARMED" : s.armed === false ? "disarmed" : "?";
-  armed.className = s.armed ? "armed" : "";
-  $("#prearm").textContent = s.prearm === true ? "OK" : s.prearm === false ? "not ready" : "?";
-  $("#landed").textContent = s.landed || "";
+  setText(armed, s.armed === true ? "ARMED" : s.armed === false ? "disarmed" : "?");
+  setClass(armed, s.armed ? "armed" : "");
+  setText("#prearm", s.prearm === true ? "OK" : s.prearm === false ? "not ready" : "?");
+  setText("#landed", s.landed || "");
   const a = s.att, sp = s.sp || {}, tr = s.truth || {};
   if (a) {
-    field("roll_deg").textContent = f(a.roll_deg, 1);
-    field("pitch_deg").textContent = f(a.pitch_deg, 1);
-    field("yaw_deg").textContent = f(a.yaw_deg, 1);
+    setText(field("roll_deg"), f(a.roll_deg, 1));
+    setText(field("pitch_deg"), f(a.pitch_deg, 1));
+    setText(field("yaw_deg"), f(a.yaw_deg, 1));
     if (a.t_ms !== lastShownAtt) {
       lastShownAtt = a.t_ms;
       metrics.shown.push([a.t_ms, Date.now()]);
       if (metrics.shown.length > 3000) metrics.shown.splice(0, 1000);
     }
   }
-  $("#sp-roll").textContent = f(sp.roll_deg); $("#sp-pitch").textContent = f(sp.pitch_deg);
-  $("#sp-yaw").textContent = f(sp.yaw_deg) + ((sp.approx || []).includes("yaw") ? "~" : "");
-  $("#tr-roll").textContent = f(tr.roll_deg); $("#tr-pitch").textContent = f(tr.pitch_deg); $("#tr-yaw").textContent = f(tr.yaw_deg);
-  field("est_err_deg").textContent = s.est_err_deg ? f(s.est_err_deg.max, 2) : "no truth";
-  field("alt_m").textContent = f(s.alt_m, 2);
-  $("#alt-ft").textContent = f(s.alt_ft, 1);
-  $("#alt-sp").textContent = f(sp.alt_ft, 1) + ((sp.approx || []).includes("alt") ? "~" : "");
-  $("#dist").textContent = f(s.dist_ft, 1);
-  $("#target-from").textContent = s.target_from ? "(target from " + s.target_from + ")" : "(no target)";
+  setText("#sp-roll", f(sp.roll_deg)); setText("#sp-pitch", f(sp.pitch_deg));
+  setText("#sp-yaw", f(sp.yaw_deg) + ((sp.approx || []).includes("yaw") ? "~" : ""));
+  setText("#tr-roll", f(tr.roll_deg)); setText("#tr-pitch", f(tr.pitch_deg)); setText("#tr-yaw", f(tr.yaw_deg));
+  setText(field("est_err_deg"), s.est_err_deg ? f(s.est_err_deg.max, 2) : "no truth");
+  setText(field("alt_m"), f(s.alt_m, 2));
+  setText("#alt-ft", f(s.alt_ft, 1));
+  setText("#alt-sp", f(sp.alt_ft, 1) + ((sp.approx || []).includes("alt") ? "~" : ""));
+  setText("#dist", f(s.dist_ft, 1));
+  setText("#target-from", s.target_from ? "(target from " + s.target_from + ")" : "(no target)");
   const se = s.sensors || {}, g = se.gps;
-  field("gps").textContent = g ? g.fix + ", " + (g.sats ?? "?") + " sats" : "?";
+  setText(field("gps"), g ? g.fix + ", " + (g.sats ?? "?") + " sats" : "?");
   const v3 = (v, nd) => v ? v.map(x => f(x, nd)).join("  ") : "-";
-  $("#s-accel").textContent = v3(se.accel_m_s2, 2);
-  $("#s-gyro").textContent = v3(se.gyro_deg_s, 2);
-  $("#s-mag").textContent = v3(se.mag_gauss, 3);
-  $("#s-baro").textContent = se.press_hpa !== undefined ? f(se.press_hpa, 2) + " hPa, " + f(se.temp_c, 1) + " \u00b0C" : "-";
-  $("#s-gps").textContent = g ? g.fix + ", " + (g.sats ?? "?") + " satellites, " + f(g.lat_deg, 7) + " " + f(g.lon_deg, 7) +
-    ", " + f(g.alt_m, 1) + " m, eph " + f(g.eph_m, 2) + " m" : "-";
-  $("#s-health").textContent = se.health ? Object.entries(se.health).map(([k, ok]) => k + (ok ? " ok" : " BAD")).join(", ") : "-";
+  setText("#s-accel", v3(se.accel_m_s2, 2));
+  setText("#s-gyro", v3(se.gyro_deg_s, 2));
+  setText("#s-mag", v3(se.mag_gauss, 3));
+  setText("#s-baro", se.press_hpa !== undefined ? f(se.press_hpa, 2) + " hPa, " + f(se.temp_c, 1) + " \u00b0C" : "-");
+  setText("#s-gps", g ? g.fix + ", " + (g.sats ?? "?") + " satellites, " + f(g.lat_deg, 7) + " " + f(g.lon_deg, 7) +
+    ", " + f(g.alt_m, 1) + " m, eph " + f(g.eph_m, 2) + " m" : "-");
+  setText("#s-health", se.health ? Object.entries(se.health).map(([k, ok]) => k + (ok ? " ok" : " BAD")).join(", ") : "-");
   if (s.mission) {
     mission.showCurrent(s.mission.current);
     const m = s.mission;
-    $("#mission-current").textContent = m.current === null ? "" : "current item " + m.current +
-      (m.total ? " of " + m.total : "") + (m.reached !== null ? ", last reached " + m.reached : "");
+    setText("#mission-current", m.current === null ? "" : "current item " + m.current +
+      (m.total ? " of " + m.total : "") + (m.reached !== null ? ", last reached " + m.reached : ""));
   }
   controls.update(s);
-  drawAttitude($("#adi"), a, s.sp);
+  drawAttitude(el("#adi"), a, s.sp);
   if (plots.draw(s)) metrics.plot_frames = plots.frames;
   metrics.render_ms += performance.now() - t0;
   if (helloSeen && metrics.t_ready_ms === null) {

@@ -1,6 +1,7 @@
 // Arm, disarm, mode, takeoff, land, RTL, mission start, and the calibrations with their guidance.
 import {call} from "./api.js";
 import {number} from "./validate.js";
+import {setText} from "./dom.js";
 
 const SIMPLE = ["arm", "disarm", "land", "rtl", "mission-start", "calibrate-gyro", "calibrate-mag", "calibrate-level"];
 
@@ -50,15 +51,15 @@ export class Controls {
     if (hover) g += "Magnetometer: hovering in " + s.mode + ": press it and the helicopter spins 400\u00b0 by itself (about 13 s).";
     else if (s.armed) g += "Magnetometer: hover in POSCTL or AUTO.LOITER first (in SITL nobody can turn the helicopter by hand; it spins itself in the hover).";
     else g += "Magnetometer: in SITL take off and hover (POSCTL or AUTO.LOITER) first, then press it: the helicopter spins itself. On the ground the vehicle waits 60 s for a hand rotation.";
-    this.guide.textContent = g;
+    setText(this.guide, g);
     const c = s.calibration;
     if (!c) return;
-    this.calProgress.value = c.progress ?? 0;
+    if (this.calProgress.value !== (c.progress ?? 0)) this.calProgress.value = c.progress ?? 0;
     let t = c.kind + ": " + c.state;
     if (c.progress !== null && c.state === "running") t += " " + Math.round(100 * c.progress) + " %";
     if (c.turned_deg !== null && c.turned_deg !== undefined) t += " (turned " + c.turned_deg.toFixed(0) + "\u00b0)";
     if (c.text) t += " \u2014 " + c.text;
-    this.calState.textContent = t;
-    this.calState.dataset.state = c.state;
+    setText(this.calState, t);
+    if (this.calState.dataset.state !== c.state) this.calState.dataset.state = c.state;
   }
 }

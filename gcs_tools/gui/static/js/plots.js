@@ -3,13 +3,17 @@
 const WINDOW_S = 30;
 const TRAJ_POINTS = 1500;
 const COLORS = {est: "#1f77b4", sp: "#d62728", tru: "#2ca02c", r: "#1f77b4", p: "#ff7f0e", y: "#9467bd"};
+// Lines 1 px wide: without a GPU Chromium rasterises every canvas stroke on the page's own thread, and a
+// stroke wider than 1 px (anti-aliased polygons rather than Skia's hairlines) over a live, jagged trace
+// cost ~20 ms of the ~35 ms per frame in a hover (benchmarks/gui.py: render cost per plot frame).
+const LINE_PX = 1;
 
 // att row columns (gcs_tools/gui/frames.py ATT_COLS)
 const C = {t: 0, roll: 1, pitch: 2, yaw: 3, roll_sp: 4, pitch_sp: 5, yaw_sp: 6, roll_true: 7, pitch_true: 8,
            yaw_true: 9, err_roll: 10, err_pitch: 11, err_yaw: 12, alt: 13, alt_sp: 14, alt_true: 15};
 
 function series(label, color, dash) {
-  return {label, stroke: color, width: 1.5, spanGaps: false, dash: dash || undefined, points: {show: false}};
+  return {label, stroke: color, width: LINE_PX, spanGaps: false, dash: dash || undefined, points: {show: false}};
 }
 
 class TimePlot {
@@ -41,7 +45,7 @@ class TimePlot {
     if (k > 0) this.data.forEach(a => a.splice(0, k));
   }
   clear() { this.data.forEach(a => a.length = 0); }
-  draw() { this.u.setData(this.data); }
+  draw() { this.u.batch(() => this.u.setData(this.data)); }      // drawn now, not in a microtask
 }
 
 export class Plots {
@@ -109,7 +113,7 @@ class Trajectory {
     }
     const line = (pts, color) => {
       if (!pts.length) return;
-      ctx.strokeStyle = color; ctx.lineWidth = 1.5; ctx.beginPath();
+      ctx.strokeStyle = color; ctx.lineWidth = LINE_PX; ctx.beginPath();
       pts.forEach((p, i) => (i ? ctx.lineTo(X(p[1]), Y(p[0])) : ctx.moveTo(X(p[1]), Y(p[0]))));
       ctx.stroke();
     };
