@@ -147,6 +147,7 @@ def main() -> int:
             v.wait_altitude(9.144, tol_m=0.6, timeout_sim_s=90)
             v.wait_sim_s(10.0)
             print(line("hover", measure(page, client, v, args.window_s)))
+            page.evaluate("window.scrollTo(0, 0)")              # the gain edit scrolled to its row
             page.screenshot(path=str(out / "gui-hover.png"))
             page.locator("#mission tbody tr .del").evaluate_all("els => els.forEach(e => e.click())")
             for n_ft, e_ft in ((40, 0), (40, 40), (0, 40)):

@@ -3,9 +3,9 @@
 const WINDOW_S = 30;
 const TRAJ_POINTS = 1500;
 const COLORS = {est: "#1f77b4", sp: "#d62728", tru: "#2ca02c", r: "#1f77b4", p: "#ff7f0e", y: "#9467bd"};
-// Lines 1 px wide: without a GPU Chromium rasterises every canvas stroke on the page's own thread, and a
+// Lines 1 px wide: without a GPU Chromium rasterises every canvas stroke in the page's renderer, and a
 // stroke wider than 1 px (anti-aliased polygons rather than Skia's hairlines) over a live, jagged trace
-// cost ~20 ms of the ~35 ms per frame in a hover (benchmarks/gui.py: render cost per plot frame).
+// cost ~17 ms of the ~38 ms of CPU per frame in flight (benchmarks/gui.py: render cost per plot frame).
 const LINE_PX = 1;
 
 // att row columns (gcs_tools/gui/frames.py ATT_COLS)
