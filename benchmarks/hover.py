@@ -76,7 +76,6 @@ def flight_figures(out_dir: Path, summary: dict) -> dict:
     gn = plots._ned(g[gsel, 1], g[gsel, 2], np.full(gsel.sum(), log.home.alt_m), tgt)
     tn = plots._ned(tlat, tlon, np.full(gsel.sum(), log.home.alt_m), tgt)
     gerr = np.hypot(gn[:, 0] - tn[:, 0], gn[:, 1] - tn[:, 1])
-    att = summary["attitude_rms_error_deg"]
     return {
         "own_p95_m": float(np.percentile(np.hypot(own[:, 0], own[:, 1]), 95)),
         "own_alt_max_m": float(np.abs(pos.v[sel, 3] - ALT_M).max()),
@@ -85,7 +84,7 @@ def flight_figures(out_dir: Path, summary: dict) -> dict:
         # true height of the CG above where it rested before take-off (the baro's zero), not above
         # HOME_POSITION's altitude, which is the GPS's first fix (metres of vertical error)
         "truth_alt_max_m": float(np.abs(tru.v[tsel, 5] - tru.v[0, 5] - ALT_M).max()),
-        "att_rms_deg": float(max(att.values())),
+        "att_rms_deg": summary["attitude_rms_error_max_deg"],
         "result": summary["result"],
     }
 

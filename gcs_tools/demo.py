@@ -30,7 +30,7 @@ from pathlib import Path
 from link.geo import geodetic_to_ned, ned_to_geodetic
 from link.units import FT_M
 
-from .errors import GcsError, NoVehicle, Timeout
+from .errors import CommandRejected, GcsError, NoVehicle, Timeout
 from .mission import Home
 
 START_N_FT, START_E_FT = 60.0, -8.0        # start relative to the target (report): 60 ft N, 8 ft W
@@ -120,13 +120,14 @@ def report_flight(out: Path, speedup: float = 20.0, seed: int = 1, sensors: str 
     phases: dict = {}
     failure: GcsError | None = None
     try:
-        if connect:
-            with Vehicle.connect(connect, timeout_s=start_timeout_s, tlog=tlog) as v:
-                fly_report_flight(v, hover_s, log, phases)
-        else:
-            with sitl(speedup=speedup, seed=seed, sensors=sensors, wind=wind, tlog=tlog,
-                      start_timeout_s=start_timeout_s) as v:
-                fly_report_flight(v, hover_s, log, phases)
+        with (Vehicle.connect(connect, timeout_s=start_timeout_s, tlog=tlog) if connect else
+              sitl(speedup=speedup, seed=seed, sensors=sensors, wind=wind, tlog=tlog,
+                   start_timeout_s=start_timeout_s)) as v:
+            try:
+                v.stream_truth()             # every truth sample in the tlog: the attitude error at its own instants
+            except CommandRejected:
+                pass                         # a vehicle without a truth stream still flies the test
+            fly_report_flight(v, hover_s, log, phases)
     except NoVehicle:
         raise
     except GcsError as e:        # the flight failed: still draw what was flown, then report the failure

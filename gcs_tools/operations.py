@@ -89,6 +89,12 @@ class Operations:
         interval_us = -1 if rate_hz == 0 else 0 if rate_hz < 0 else 1e6 / rate_hz
         self.command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
 
+    def stream_truth(self) -> None:
+        """SIM_STATE (the plant's ground truth, forwarded by the autopilot) at the plant's own truth rate,
+        so that a log holds every truth sample, not the default 4 Hz stream."""
+        from link.hil import DEFAULT_TRUTH_RATE_HZ
+        self.set_message_interval(mavlink.MAVLINK_MSG_ID_SIM_STATE, DEFAULT_TRUTH_RATE_HZ)
+
     @_operation
     def arm(self, force: bool = False, wait: bool = True, timeout_wall_s: float = 5.0) -> None:
         """COMPONENT_ARM_DISARM(1); with ``wait``, until HEARTBEAT shows SAFETY_ARMED."""

@@ -192,17 +192,36 @@ def summarize(log: FlightLog, target: Home | None = None, window: tuple[float, f
             "samples": int(sel.sum()),
         })
     if len(log.attitude) and len(log.truth):
-        ta, est = log.attitude.t_s, log.attitude.v
-        sel = _in(ta, window) & (ta >= log.truth.t_s[0]) & (ta <= log.truth.t_s[-1])
-        if sel.any():
-            rms = {}
-            for k, name in enumerate(("roll", "pitch", "yaw")):
-                tv = np.unwrap(log.truth.v[:, k])
-                true_i = np.interp(ta[sel], log.truth.t_s, tv)
-                err = wrap_pi(est[sel, k] - true_i)
-                rms[name] = float(np.degrees(np.sqrt(np.mean(err ** 2))))
+        est, true = attitude_pairs(log, window)
+        if len(est):
+            err = wrap_pi(est - true)
+            rms = {name: float(np.degrees(np.sqrt(np.mean(err[:, k] ** 2))))
+                   for k, name in enumerate(("roll", "pitch", "yaw"))}
             out["attitude_rms_error_deg"] = rms
+            out["attitude_rms_error_max_deg"] = max(rms.values())      # the worst axis (issue 10's figure)
+            out["attitude_samples"] = len(est)
     return out
+
+
+def attitude_pairs(log: FlightLog, window: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(estimate, truth), (N, 3) roll/pitch/yaw rad: each ATTITUDE in ``window`` with the truth of its own sample.
+
+    Only instants where a SIM_STATE is dated to the same millisecond as the
+    ATTITUDE count: interpolating the truth between samples 1/4 s apart (its
+    default stream rate) misses the helicopter's faster motion and reads as
+    estimator error (2.0 deg roll/pitch RMS where the same flight's truth at
+    30 Hz shows 0.7).  Logs whose truth never shares an instant with the
+    estimate (a tlog recorded by another tool) fall back to interpolation.
+    """
+    ta, est = log.attitude.t_s, log.attitude.v
+    tt, tv = log.truth.t_s, log.truth.v[:, :3]
+    sel = _in(ta, window) & (ta >= tt[0]) & (ta <= tt[-1])
+    ta, est = ta[sel], est[sel]
+    j = np.clip(np.searchsorted(tt, ta), 0, len(tt) - 1)
+    same = np.abs(tt[j] - ta) < 5e-4
+    if same.any():
+        return est[same], tv[j[same]]
+    return est, np.column_stack([np.interp(ta, tt, np.unwrap(tv[:, k])) for k in range(3)])
 
 
 # ---------------------------------------------------------------------------------------

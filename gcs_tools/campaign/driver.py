@@ -59,7 +59,6 @@ def connect(workers: int | None, scheduler: str | None):
     """A Client: to ``scheduler`` if given, else to a new LocalCluster.  Returns (client, cluster or None)."""
     import dask
     from distributed import Client, LocalCluster
-    dashboard = importlib.util.find_spec("bokeh") is not None
     if scheduler:
         client = Client(scheduler, timeout="30s")
         cluster = None
@@ -73,6 +72,13 @@ def connect(workers: int | None, scheduler: str | None):
         client = Client(cluster)
     client.run_on_scheduler(_allow_failures)
     return client, cluster
+
+
+def dashboard_link(client) -> str:
+    """The Dask dashboard's address (a LocalCluster's binds 127.0.0.1 only), or why there is none."""
+    if importlib.util.find_spec("bokeh") is None:
+        return "off (bokeh is not installed: pip install bokeh)"
+    return client.dashboard_link
 
 
 def prepare(spec_path: str | Path, out: Path, mode: str, resume: bool) -> tuple[spec_mod.Spec, list[dict]]:
@@ -134,9 +140,8 @@ def _run(spec_path, out, spec, todo, rows, counts, wall0, workers, scheduler, lo
             winfo = client.scheduler_info().get("workers", {})
             nworkers = len(winfo)
             slots = {RESOURCE: 1} if winfo and all(RESOURCE in w.get("resources", {}) for w in winfo.values()) else None
-            link = client.dashboard_link if importlib.util.find_spec("bokeh") is not None else None
-            log(f"campaign: scheduler {client.scheduler.address}, {nworkers} workers; dashboard "
-                + (link if link else "off (bokeh is not installed: pip install bokeh to get it)"))
+            log(f"campaign: scheduler {client.scheduler.address}, {nworkers} workers")
+            log(f"campaign: dashboard {dashboard_link(client)}")
             token = uuid.uuid4().hex[:8]
 
             def submit(j):

@@ -23,7 +23,6 @@ import time
 import traceback
 from pathlib import Path
 
-TRUTH_HZ = 30.0                 # SIM_STATE forwarded at the plant's truth rate (link.hil.DEFAULT_TRUTH_RATE_HZ)
 REPORT_METRICS = ("hover_p95_m", "alt_min_m", "alt_max_m", "att_rms_deg", "max_tilt_deg", "landed")
 
 
@@ -93,7 +92,6 @@ def _crash_text(v) -> str | None:
 def run_one(job: dict) -> dict:
     """Fly ``job`` (run_id, seed, values, fixed, mission, script, hover_s, step_s, mode, out); return its row."""
     from gcs_tools.errors import GcsError
-    from link.mavlink import mavlink
     run_dir = Path(job["out"]) / "runs" / f"{job['run_id']:04d}"
     if run_dir.exists():
         shutil.rmtree(run_dir)                     # a retried or resumed run starts clean
@@ -110,7 +108,7 @@ def run_one(job: dict) -> dict:
         with _vehicle(job["mode"], sitl_argv(job["seed"], job["values"], job["fixed"]), run_dir / "vehicle", tlog) as v:
             try:
                 v.lockstep(job["step_s"])
-                v.set_message_interval(mavlink.MAVLINK_MSG_ID_SIM_STATE, TRUTH_HZ)
+                v.stream_truth()
                 for name, value in params_of(job["values"], job["fixed"]).items():
                     v.param_set(name, value)
                 metrics = _fly(v, job, phases)
@@ -180,9 +178,7 @@ def _report_metrics(tlog: Path, phases: dict) -> dict:
     out["hover_p95_m"] = s.get("horizontal_error_p95_m", nan)
     out["alt_min_m"] = s.get("altitude_min_ft", nan) * FT_M
     out["alt_max_m"] = s.get("altitude_max_ft", nan) * FT_M
-    rms = s.get("attitude_rms_error_deg")
-    if rms:
-        out["att_rms_deg"] = math.sqrt(sum(x * x for x in rms.values()) / 3.0)
+    out["att_rms_deg"] = s.get("attitude_rms_error_max_deg", nan)
     if len(flight.truth):
         roll, pitch = flight.truth.v[:, 0], flight.truth.v[:, 1]
         out["max_tilt_deg"] = float(np.degrees(np.arccos(np.clip(np.cos(roll) * np.cos(pitch), -1, 1))).max())

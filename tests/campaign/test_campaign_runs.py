@@ -2,6 +2,7 @@
 a worker killed mid-run; a crashing autopilot.  The mission is short, the world is the real one."""
 import csv
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import pytest
 
@@ -36,12 +37,13 @@ def campaign(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("campaign")
     spec = _spec(tmp)
     out = tmp / "two-workers"
-    assert driver.run(spec, out, workers=2, mode="inprocess", progress=False, log=lambda *a: None) == 0
-    return spec, out
+    lines = []
+    assert driver.run(spec, out, workers=2, mode="inprocess", progress=False, log=lines.append) == 0
+    return spec, out, lines
 
 
 def test_four_runs_on_two_workers(campaign):
-    spec, out = campaign
+    spec, out, _ = campaign
     rows = _rows(out)
     assert sorted(rows) == [0, 1, 2, 3]
     assert all(r["status"] == "ok" for r in rows.values()), rows
@@ -57,15 +59,22 @@ def test_four_runs_on_two_workers(campaign):
     assert (out / "figures" / "alt_true_m_vs_params_POS_KP.png").is_file()
 
 
+def test_the_dashboard_address_is_printed_and_on_loopback(campaign):
+    lines = [x for x in campaign[2] if x.startswith("campaign: dashboard ")]
+    assert len(lines) == 1, campaign[2]
+    url = urlsplit(lines[0].split()[-1])
+    assert (url.scheme, url.hostname) == ("http", "127.0.0.1") and url.port, lines[0]
+
+
 def test_same_rows_on_one_worker_in_processes_mode(campaign, tmp_path):
-    spec, out = campaign
+    spec, out, _ = campaign
     other = tmp_path / "one-worker"
     assert driver.run(spec, other, workers=1, mode="processes", progress=False, log=lambda *a: None) == 0
     assert _rows(other) == _rows(out)
 
 
 def test_replay_equals_the_row(campaign, capsys):
-    spec, out = campaign
+    spec, out, _ = campaign
     assert driver.replay(out, 2) == 0
     assert "identical" in capsys.readouterr().out
     rows = list(csv.DictReader(open(out / "runs.csv", newline="")))

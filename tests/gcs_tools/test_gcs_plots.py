@@ -1,6 +1,7 @@
 """Figures 21-24 and the hover summary from a synthetic tlog written with pymavlink."""
 import json
 
+import numpy as np
 import pytest
 
 from gcs_tools import plots
@@ -67,3 +68,21 @@ def test_without_truth_the_estimate_is_used(tmp_path, tlog_writer):
     assert s["position_source"] == "estimate" and "attitude_rms_error_deg" not in s
     assert s["horizontal_error_p95_m"] == pytest.approx(2.0, abs=0.02)
     assert len(plots.plot_flight(log, tmp_path / "f", target=target)) == 5
+
+
+def test_attitude_error_is_taken_at_the_estimates_own_instants():
+    # truth at 120 Hz dated like SIM_STATE (ms), the helicopter rocking at 2 Hz; a perfect estimate at 12 Hz.
+    # Streamed at 4 Hz and interpolated, the truth would read as degrees of estimator error; at 30 Hz as less.
+    t = np.round(np.arange(0, 12000) / 120.0, 3)
+    rock = np.radians(3.0) * np.sin(2 * np.pi * 2.0 * t)
+    truth = np.column_stack([rock, -rock, 0.1 * rock + 1.0, np.full((len(t), 6), 0.0)])
+    est = plots.Series(t[::10], truth[::10, :3])
+    home = plots.Home(34.7, -86.6, 200.0)
+    for every in (30, 4):                                # 4 Hz (the default stream) and 30 Hz (the truth rate)
+        log = plots.FlightLog(est, plots.Series(t[:0], np.zeros((0, 8))), plots.Series(t[::every], truth[::every]),
+                              plots.Series(t[:0], np.zeros((0, 3))), home=home)
+        s = plots.summarize(log, window=(10.0, 90.0))
+        assert s["attitude_rms_error_max_deg"] < 1e-9, (every, s["attitude_rms_error_deg"])
+        assert s["attitude_samples"] >= 80 * 120 // np.lcm(10, every)     # every estimate that has its truth
+    log.truth = plots.Series(log.truth.t_s + 0.004, log.truth.v)     # no shared instant: interpolated
+    assert plots.summarize(log, window=(10.0, 90.0))["attitude_rms_error_max_deg"] > 0.1
