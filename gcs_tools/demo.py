@@ -68,9 +68,13 @@ def _wait(v, predicate, timeout_sim_s: float, what: str, target: Home) -> None:
                       f"{'armed' if v.armed else 'disarmed'}", e.result, e.statustext) from None
 
 
-def fly_report_flight(v, hover_s: float = 60.0, log=print, phases: dict | None = None) -> dict:
+def fly_report_flight(v, hover_s: float = 60.0, log=print, phases: dict | None = None,
+                      control_telemetry: bool = True) -> dict:
     """Fly the flight test on a connected vehicle.
 
+    ``control_telemetry`` streams every control variable (NAMED_VALUE_FLOAT,
+    ``TLM_NVF_SEL`` 2) for Figs. 21-24; a campaign, which draws none, leaves it
+    off: those are 60 % of the messages of a flight.  The flight is the same.
     Returns (and fills in as it goes, so a failed flight still tells how far it
     got) ``phases``: home, target, and the simulated times of arming, the hover
     window and the landing.
@@ -78,7 +82,7 @@ def fly_report_flight(v, hover_s: float = 60.0, log=print, phases: dict | None =
     phases = {} if phases is None else phases
     alt_m = ALT_FT * FT_M
     v.wait_armable(timeout_sim_s=120.0)
-    if "TLM_NVF_SEL" in v.param_list(timeout_s=10.0):
+    if control_telemetry and "TLM_NVF_SEL" in v.param_list(timeout_s=10.0):
         v.param_set("TLM_NVF_SEL", 2)    # stream every control variable (alt_ref, psi_ref) for the figures
     home = v.home_or_request()
     target = target_from_home(home)

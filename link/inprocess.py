@@ -76,10 +76,10 @@ class MemoryConnection(mavutil.mavfile):
             self.to_vehicle.append(bytes(buf))
             self.cond.notify_all()
 
-    def deliver(self, data: bytes) -> None:
-        """The vehicle's end: one datagram to the ground station."""
+    def deliver(self, frames: list[bytes]) -> None:
+        """The vehicle's end: datagrams to the ground station, with one wake-up for all of them."""
         with self.cond:
-            self.to_gcs.append(data)
+            self.to_gcs.extend(frames)
             self.cond.notify_all()
 
     def select(self, timeout):
@@ -138,9 +138,9 @@ class _MemoryGcsLink:
         self.outbox.append(data)
 
     def flush(self) -> None:
-        for frame in self.outbox:
-            self.conn.deliver(frame)
-        self.outbox.clear()
+        if self.outbox:
+            self.conn.deliver(self.outbox)
+            self.outbox.clear()
 
 
 def _autopilot_class():

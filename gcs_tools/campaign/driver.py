@@ -47,7 +47,7 @@ def jobs(spec: spec_mod.Spec, out: Path, mode: str) -> list[dict]:
 
 def error_row(job: dict, text: str) -> dict:
     return {"run_id": job["run_id"], "seed": job["seed"], **job["values"], "status": "error", "error": text,
-            "sim_s": float("nan"), "wall_s": float("nan"), "truth_sha256": ""}
+            "sim_s": float("nan"), "wall_s": float("nan"), "cpu_s": float("nan"), "truth_sha256": ""}
 
 
 def _allow_failures(dask_scheduler=None, n: int = ALLOWED_FAILURES) -> None:

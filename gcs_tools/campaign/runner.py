@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import resource
 import runpy
 import shutil
 import time
@@ -69,6 +70,12 @@ def truth_sha256(tlog: Path) -> tuple[str, int]:
     return h.hexdigest(), n
 
 
+def _cpu_s() -> float:
+    """CPU seconds of this process (every thread) and of its finished children (a processes-mode pair)."""
+    c = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + c.ru_utime + c.ru_stime
+
+
 def _vehicle(mode: str, argv: list[str], workdir: Path, tlog: Path):
     if mode == "inprocess":
         from link.inprocess import inprocess_sitl
@@ -101,7 +108,7 @@ def run_one(job: dict) -> dict:
     row = {"run_id": job["run_id"], "seed": job["seed"], **job["values"], "status": "ok", "error": ""}
     metrics: dict = {}
     phases: dict = {}
-    wall0 = time.monotonic()
+    wall0, cpu0 = time.monotonic(), _cpu_s()
     sim_s = math.nan
     tb = None
     try:
@@ -135,6 +142,7 @@ def run_one(job: dict) -> dict:
         (run_dir / "traceback.txt").write_text(tb)
     row["sim_s"] = sim_s
     row["wall_s"] = round(time.monotonic() - wall0, 3)
+    row["cpu_s"] = round(_cpu_s() - cpu0, 3)
     row.update({(k if k not in row else f"metric_{k}"): x for k, x in metrics.items()})
     row["truth_sha256"], _ = truth_sha256(tlog) if tlog.is_file() else ("", 0)
     row["pid"] = os.getpid()
@@ -144,7 +152,7 @@ def run_one(job: dict) -> dict:
 def _fly(v, job: dict, phases: dict) -> dict:
     if job["mission"] == "report-flight":
         from gcs_tools.demo import fly_report_flight
-        fly_report_flight(v, job["hover_s"], log=lambda *a: None, phases=phases)
+        fly_report_flight(v, job["hover_s"], log=lambda *a: None, phases=phases, control_telemetry=False)
         return {"landed": True}
     from link.mavlink import mavlink
     from gcs_tools.mission import MissionItem

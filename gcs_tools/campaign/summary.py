@@ -38,7 +38,7 @@ def write_summary(out: Path) -> list[Path]:
     rows = sorted(table.read(out / "runs.csv"), key=lambda r: int(r["run_id"]))
     header = list(rows[0]) if rows else []
     vary = [k for k in meta.get("vary", []) if k in header]
-    fixed_cols = {"run_id", "seed", *vary, "status", "error", "sim_s", "wall_s", "truth_sha256", "pid"}
+    fixed_cols = {"run_id", "seed", *vary, "status", "error", "sim_s", "wall_s", "cpu_s", "truth_sha256", "pid"}
     metrics = [k for k in header if k not in fixed_cols]
     figs = _figures(out, rows, metrics, vary)
     lines = [f"# Campaign: {meta.get('mission') or 'script ' + Path(meta['script']).name}", ""]

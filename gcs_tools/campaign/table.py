@@ -7,9 +7,9 @@ import os
 from pathlib import Path
 
 BASE = ("run_id", "seed")
-AFTER = ("status", "error", "sim_s", "wall_s")
+AFTER = ("status", "error", "sim_s", "wall_s", "cpu_s")
 LAST = ("truth_sha256",)
-NOT_COMPARED = ("wall_s", "pid")          # what may differ between two flights of the same run
+NOT_COMPARED = ("wall_s", "cpu_s", "pid")   # what may differ between two flights of the same run
 
 
 def columns(vary_keys, metric_names) -> list[str]:

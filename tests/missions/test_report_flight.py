@@ -32,10 +32,7 @@ def test_every_seed_holds_position_and_altitude_and_draws_the_figures(flights):
             assert (d / name).stat().st_size > 10_000
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10 figure not met in the honest world: attitude RMS 2.01-2.20 "
-                                       "deg on 2 of 8 seeds (benchmarks/hover.py; gyro-compensated tilt/compass; "
-                                       "the MEKF and EST_ALPHA 0.002 / 0.008 measured worse). strict: passes -> "
-                                       "remove this mark")
 def test_attitude_estimate_rms_within_2_deg_on_every_seed(flights):
+    # each ATTITUDE against the truth of its own sample (gcs_tools.plots.attitude_pairs), worst axis
     worst = {seed: f["att_rms_deg"] for seed, (_, f) in flights.items()}
     assert max(worst.values()) <= LIMITS["att_rms_deg"], worst
