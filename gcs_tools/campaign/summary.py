@@ -2,8 +2,9 @@
 
 Figures: each metric's distribution (``dist_METRIC.png``), each metric against
 each varied value (``METRIC_vs_KEY.png``; a categorical value as a strip per
-category).  The summary lists the counts by status, every metric's spread, the
-figures, and the worst runs of each metric with the command that replays them.
+category), the metric's worst runs marked (red) and named in both.  The
+summary lists the counts by status, every metric's spread, the figures, and
+the worst runs of each metric with the command that replays them.
 """
 from __future__ import annotations
 
@@ -65,13 +66,12 @@ def write_summary(out: Path) -> list[Path]:
     lines += ["## Figures", ""] + [f"![{p.stem}](figures/{p.name})" for p in figs] + [""]
     lines += ["## Worst runs", ""]
     for m in metrics:
-        vals = _numeric([r for r in rows if r["status"] != "error"], m)
-        if not vals:
+        worst = _worst(rows, m)
+        if not worst:
             continue
-        vals.sort(key=lambda vr: vr[0], reverse=m not in LOWER_IS_WORSE)
-        lines += [f"**{m}** ({'lowest' if m in LOWER_IS_WORSE else 'highest'} first)", ""]
+        lines += [f"**{m}** ({'lowest' if m in LOWER_IS_WORSE else 'highest'} first; circled in its figures)", ""]
         lines += [f"- run {r['run_id']}: {m} = {r[m]} ({_values(r, vary)}): "
-                  f"`minirotor campaign replay {out} {r['run_id']}`" for v, r in vals[:WORST_N]]
+                  f"`minirotor campaign replay {out} {r['run_id']}`" for r in worst]
         lines.append("")
     bad = [r for r in rows if r["status"] != "ok"]
     if bad:
@@ -82,6 +82,13 @@ def write_summary(out: Path) -> list[Path]:
     path = out / "summary.md"
     path.write_text("\n".join(lines))
     return [path, *figs]
+
+
+def _worst(rows, m: str) -> list[dict]:
+    """The WORST_N finished runs of metric ``m``, worst first."""
+    vals = _numeric([r for r in rows if r["status"] != "error"], m)
+    vals.sort(key=lambda vr: vr[0], reverse=m not in LOWER_IS_WORSE)
+    return [r for _, r in vals[:WORST_N]]
 
 
 def _values(r: dict, vary) -> str:
@@ -103,20 +110,30 @@ def _figures(out: Path, rows, metrics, vary) -> list[Path]:
         ax.hist(vals, bins=min(40, max(5, len(vals) // 4)), color="tab:blue", edgecolor="white")
         ax.set_xlabel(m)
         ax.set_ylabel("runs")
-        ax.set_title(f"{m}: distribution over {len(vals)} runs")
+        worst = _worst(rows, m)
+        for r in worst:
+            ax.axvline(_float(r[m]), color="tab:red", lw=0.8, alpha=0.6)
+        ax.set_title(f"{m}: distribution over {len(vals)} runs (red: the worst)")
         paths.append(_save(fig, d / f"dist_{m}.png", plt))
         for k in vary:
-            pts = [(r[k], v) for v, r in _numeric(rows, m)]
+            pts = [(r[k], v, r) for v, r in _numeric(rows, m)]
             fig, ax = plt.subplots(figsize=(6, 4))
-            xs = [_float(x) for x, _ in pts]
+            xs = [_float(x) for x, _, _ in pts]
             if all(x is not None for x in xs):
-                ax.scatter(xs, [v for _, v in pts], s=12)
+                where = {id(r): x for x, (_, _, r) in zip(xs, pts)}
+                ax.scatter(xs, [v for _, v, _ in pts], s=12)
             else:                                  # categorical: one strip per value
-                cats = sorted({x for x, _ in pts})
+                cats = sorted({x for x, _, _ in pts})
+                where = {id(r): cats.index(x) for x, _, r in pts}
                 for i, c in enumerate(cats):
-                    ys = [v for x, v in pts if x == c]
+                    ys = [v for x, v, _ in pts if x == c]
                     ax.scatter([i] * len(ys), ys, s=12)
                 ax.set_xticks(range(len(cats)), cats)
+            for r in worst:                        # the worst runs, circled and named as in summary.md
+                x, y = where[id(r)], _float(r[m])
+                ax.scatter([x], [y], s=80, facecolors="none", edgecolors="tab:red")
+                ax.annotate(f"run {r['run_id']}", (x, y), textcoords="offset points", xytext=(5, 4), fontsize=7,
+                            color="tab:red")
             ax.set_xlabel(k)
             ax.set_ylabel(m)
             ax.set_title(f"{m} against {k}")
