@@ -46,11 +46,14 @@ def write_summary(out: Path) -> list[Path]:
     status = {s: sum(r["status"] == s for r in rows) for s in ("ok", "failed", "error")}
     walls = [v for v, _ in _numeric(rows, "wall_s")]
     sims = [v for v, _ in _numeric(rows, "sim_s")]
+    cpus = [v for v, _ in _numeric(rows, "cpu_s")]
     lines += [f"{len(rows)} of {meta.get('runs')} runs recorded ({meta.get('mode')} mode): "
               + ", ".join(f"{n} {s}" for s, n in status.items()), ""]
     if walls and sims:
         lines += [f"Simulated {sum(sims):.0f} s in {sum(walls):.0f} s of run wall time "
-                  f"(x{sum(sims) / max(sum(walls), 1e-9):.1f} real time per worker).", ""]
+                  f"(x{sum(sims) / max(sum(walls), 1e-9):.1f} real time per worker)"
+                  + (f" and {sum(cpus):.0f} s of CPU (x{sum(sims) / max(sum(cpus), 1e-9):.1f} per CPU second)"
+                     if cpus else "") + ".", ""]
     lines += ["Varied: " + (", ".join(f"`{k}`" for k in vary) or "nothing"), ""]
     if metrics:
         lines += ["| metric | runs | min | 5 % | median | 95 % | max | mean |", "|---|---|---|---|---|---|---|---|"]
@@ -70,7 +73,7 @@ def write_summary(out: Path) -> list[Path]:
         if not worst:
             continue
         lines += [f"**{m}** ({'lowest' if m in LOWER_IS_WORSE else 'highest'} first; circled in its figures)", ""]
-        lines += [f"- run {r['run_id']}: {m} = {r[m]} ({_values(r, vary)}): "
+        lines += [f"- run {r['run_id']}: {m} = {_cell(r[m])} ({_values(r, vary)}): "
                   f"`minirotor campaign replay {out} {r['run_id']}`" for r in worst]
         lines.append("")
     bad = [r for r in rows if r["status"] != "ok"]
@@ -85,14 +88,25 @@ def write_summary(out: Path) -> list[Path]:
 
 
 def _worst(rows, m: str) -> list[dict]:
-    """The WORST_N finished runs of metric ``m``, worst first."""
+    """The WORST_N finished runs of metric ``m``, worst first; none if every run has the same value, and of a
+    true/false metric only the runs with the worse value."""
     vals = _numeric([r for r in rows if r["status"] != "error"], m)
     vals.sort(key=lambda vr: vr[0], reverse=m not in LOWER_IS_WORSE)
+    if not vals or vals[0][0] == vals[-1][0]:
+        return []
+    if {v for v, _ in vals} <= {0.0, 1.0}:
+        vals = [(v, r) for v, r in vals if v == vals[0][0]]
     return [r for _, r in vals[:WORST_N]]
 
 
+def _cell(x: str) -> str:
+    """A runs.csv cell for people: numbers to 4 significant digits."""
+    v = _float(x) if x not in ("true", "false") else None
+    return f"{v:.4g}" if v is not None else x
+
+
 def _values(r: dict, vary) -> str:
-    return ", ".join(f"{k}={r[k]}" for k in vary) or f"seed {r['seed']}"
+    return ", ".join(f"{k}={_cell(r[k])}" for k in vary) or f"seed {r['seed']}"
 
 
 def _figures(out: Path, rows, metrics, vary) -> list[Path]:
@@ -124,10 +138,11 @@ def _figures(out: Path, rows, metrics, vary) -> list[Path]:
                 ax.scatter(xs, [v for _, v, _ in pts], s=12)
             else:                                  # categorical: one strip per value
                 cats = sorted({x for x, _, _ in pts})
-                where = {id(r): cats.index(x) for x, _, r in pts}
-                for i, c in enumerate(cats):
-                    ys = [v for x, v, _ in pts if x == c]
-                    ax.scatter([i] * len(ys), ys, s=12)
+                # spread across its strip (by run id, so the same table draws the same figure)
+                where = {id(r): cats.index(x) + 0.3 * ((int(r["run_id"]) * 0.618034) % 1.0 - 0.5) for x, _, r in pts}
+                for c in cats:
+                    sel = [(where[id(r)], v) for x, v, r in pts if x == c]
+                    ax.scatter([a for a, _ in sel], [b for _, b in sel], s=12)
                 ax.set_xticks(range(len(cats)), cats)
             for r in worst:                        # the worst runs, circled and named as in summary.md
                 x, y = where[id(r)], _float(r[m])

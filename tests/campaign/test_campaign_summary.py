@@ -31,5 +31,7 @@ def test_summary_and_figures(tmp_path):
     worst = text.split("**hover_p95_m**")[1].split("**")[0]
     assert worst.index("run 5:") < worst.index("run 4:")               # highest first, the error row left out
     assert f"`minirotor campaign replay {tmp_path} 5`" in worst and "run 6:" not in worst
-    assert text.split("**landed**")[1].split("\n- ")[1].startswith("run 2: landed = false")
+    landed = text.split("**landed**")[1].split("##")[0]
+    assert landed.count("\n- run ") == 1 and "\n- run 2: landed = false" in landed      # only the one that did not
+    assert "hover_p95_m = 6 (sensors=report, wind_m_s=2.5)" in worst
     assert "run 6 error: ZeroDivisionError" in text
