@@ -10,7 +10,10 @@ Figures are in feet, since they reproduce the report's (interfaces.md 5):
   plant's truth (SIM_STATE, forwarded by the autopilot), and the error.
 
 Time is the vehicle's simulated time (``time_boot_ms``).  SIM_STATE carries no
-time, so each one takes the latest simulated time seen before it.  Desired
+time, so each one takes the latest simulated time seen before it (the
+autopilot sends a SYSTEM_TIME of the truth's own sample just before it); the
+attitude error pairs each ATTITUDE with the truth of the same sample
+(:func:`attitude_pairs`).  Desired
 values come from the autopilot's NAMED_VALUE_FLOAT control variables:
 ``alt_ref`` (m), ``phi_true`` / ``theta_true`` (the report's desired roll and
 pitch, rad), ``psi_ref`` (rad); ATTITUDE_TARGET is used when those are absent.
