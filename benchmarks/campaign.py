@@ -1,6 +1,6 @@
 """Campaign throughput (issue 12, item 6): the three figures, for report-flight campaigns in inprocess mode.
 
-    python benchmarks/campaign.py [--runs 4] [--report-runs 40] [--hover-s 60]
+    python benchmarks/campaign.py [--runs 6] [--report-runs 40] [--hover-s 60]
 
 1. ``--runs`` report flights on 1 worker, then on 2: the throughput ratio
    (target >= 1.7x on a 2-core machine); the two tables must be identical.
@@ -95,7 +95,7 @@ def campaign(runs: int, hover_s: float, workers: int, tmp: Path, name: str) -> d
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--runs", type=int, default=4, help="report flights for the 1-vs-2-worker ratio")
+    ap.add_argument("--runs", type=int, default=6, help="report flights for the 1-vs-2-worker ratio")
     ap.add_argument("--report-runs", type=int, default=40, help="report flights of the campaign timed on 2 workers")
     ap.add_argument("--hover-s", type=float, default=60.0, help="the measured hover of each flight")
     a = ap.parse_args()

@@ -49,7 +49,9 @@ def test_four_runs_on_two_workers(campaign):
     assert all(r["status"] == "ok" for r in rows.values()), rows
     assert len({r["truth_sha256"] for r in rows.values()}) == 4          # four different flights
     with open(out / "runs.csv", newline="") as f:
-        assert len({r["pid"] for r in csv.DictReader(f)}) == 2            # flown by both workers
+        raw = list(csv.DictReader(f))
+    assert len({r["pid"] for r in raw}) == 2                              # flown by both workers
+    assert all(0.0 < float(r["cpu_s"]) for r in raw)                      # the run's own CPU seconds
     for r in rows.values():
         assert float(r["alt_true_m"]) > 0 and float(r["t_end_s"]) > 2.0
         assert (out / "runs" / f"{int(r['run_id']):04d}" / "flight.tlog").stat().st_size > 10_000
