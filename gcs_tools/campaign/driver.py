@@ -33,6 +33,10 @@ RESOURCE = "flight"           # one flight per worker at a time: nothing waits b
 ALLOWED_FAILURES = 0          # the scheduler's; the driver retries a killed run once itself
 RETRIES_AFTER_DEATH = 1
 MAX_ATTEMPTS = 6              # deaths of tasks that had not started yet do not count, up to this bound
+# A LocalCluster shares the cores with the flights: its event loops check themselves every 200 ms, not 20,
+# and its workers do not sample their own stacks every 10 ms for the dashboard's Profile page.  Measured
+# idle: the driver's scheduler 4.5 -> 2.6 % of a core, each worker 3.5 -> 1 %.
+LOCAL_CLUSTER_QUIET = {"distributed.admin.tick.interval": "200ms", "distributed.worker.profile.enabled": False}
 
 
 class CampaignError(RuntimeError):
@@ -64,7 +68,7 @@ def connect(workers: int | None, scheduler: str | None):
         cluster = None
     else:
         with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
-                              "distributed.worker.daemon": False}):
+                              "distributed.worker.daemon": False, **LOCAL_CLUSTER_QUIET}):
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                                    resources={RESOURCE: 1},
                                    dashboard_address="127.0.0.1:0", host="127.0.0.1",
