@@ -12,8 +12,7 @@ Figures are in feet, since they reproduce the report's (interfaces.md 5):
 Time is the vehicle's simulated time (``time_boot_ms``).  SIM_STATE carries no
 time, so each one takes the latest simulated time seen before it (the
 autopilot sends a SYSTEM_TIME of the truth's own sample just before it); the
-attitude error pairs each ATTITUDE with the truth of the same sample
-(:func:`attitude_pairs`).  Desired
+attitude error is taken at the sparser stream's times (:func:`attitude_error`).  Desired
 values come from the autopilot's NAMED_VALUE_FLOAT control variables:
 ``alt_ref`` (m), ``phi_true`` / ``theta_true`` (the report's desired roll and
 pitch, rad), ``psi_ref`` (rad); ATTITUDE_TARGET is used when those are absent.
@@ -194,37 +193,34 @@ def summarize(log: FlightLog, target: Home | None = None, window: tuple[float, f
             "altitude_error_max_ft": float(np.abs(alt_rel - alt_desired_m).max() / FT_M),
             "samples": int(sel.sum()),
         })
-    if len(log.attitude) and len(log.truth):
-        est, true = attitude_pairs(log, window)
-        if len(est):
-            err = wrap_pi(est - true)
-            rms = {name: float(np.degrees(np.sqrt(np.mean(err[:, k] ** 2))))
-                   for k, name in enumerate(("roll", "pitch", "yaw"))}
-            out["attitude_rms_error_deg"] = rms
-            out["attitude_rms_error_max_deg"] = max(rms.values())      # the worst axis (issue 10's figure)
-            out["attitude_samples"] = len(est)
+    t_err, err = attitude_error(log)
+    sel = _in(t_err, window)
+    if sel.any():
+        rms = np.degrees(np.sqrt(np.mean(err[sel] ** 2, axis=0)))
+        out["attitude_rms_error_deg"] = {name: float(rms[k]) for k, name in enumerate(("roll", "pitch", "yaw"))}
+        out["attitude_rms_error_max_deg"] = float(rms.max())      # the worst axis (issue 10's figure)
     return out
 
 
-def attitude_pairs(log: FlightLog, window: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(estimate, truth), (N, 3) roll/pitch/yaw rad: each ATTITUDE in ``window`` with the truth of its own sample.
+def attitude_error(log: FlightLog) -> tuple[np.ndarray, np.ndarray]:
+    """(times s, (N, 3) estimated - true roll, pitch, yaw in rad, wrapped) where both series overlap.
 
-    Only instants where a SIM_STATE is dated to the same millisecond as the
-    ATTITUDE count: interpolating the truth between samples 1/4 s apart (its
-    default stream rate) misses the helicopter's faster motion and reads as
-    estimator error (2.0 deg roll/pitch RMS where the same flight's truth at
-    30 Hz shows 0.7).  Logs whose truth never shares an instant with the
-    estimate (a tlog recorded by another tool) fall back to interpolation.
+    Compared at the times of the sparser series, the denser one interpolated to them: interpolating
+    a sparse series adds its own error (truth at 4 Hz interpolated onto a 12 Hz estimate reads about
+    2 deg of hover motion as estimator error).  The report flight streams the truth at the plant's
+    30 Hz and the estimate at 60 Hz, so nearly every truth sample meets the estimate of its own sample.
     """
-    ta, est = log.attitude.t_s, log.attitude.v
-    tt, tv = log.truth.t_s, log.truth.v[:, :3]
-    sel = _in(ta, window) & (ta >= tt[0]) & (ta <= tt[-1])
-    ta, est = ta[sel], est[sel]
-    j = np.clip(np.searchsorted(tt, ta), 0, len(tt) - 1)
-    same = np.abs(tt[j] - ta) < 5e-4
-    if same.any():
-        return est[same], tv[j[same]]
-    return est, np.column_stack([np.interp(ta, tt, np.unwrap(tv[:, k])) for k in range(3)])
+    if not (len(log.attitude) and len(log.truth)):
+        return np.zeros(0), np.zeros((0, 3))
+    est, tru = log.attitude, log.truth
+    if len(tru.t_s) <= len(est.t_s):
+        t, sparse, dense, sign = tru.t_s, tru.v[:, :3], est, -1.0
+    else:
+        t, sparse, dense, sign = est.t_s, est.v[:, :3], tru, 1.0
+    sel = (t >= dense.t_s[0]) & (t <= dense.t_s[-1])
+    t = t[sel]
+    other = np.column_stack([np.interp(t, dense.t_s, np.unwrap(dense.v[:, k])) for k in range(3)])
+    return t, wrap_pi(sign * (sparse[sel] - other))
 
 
 # ---------------------------------------------------------------------------------------
@@ -335,11 +331,10 @@ def plot_flight(log: FlightLog, out_dir: str | Path, target: Home | None = None,
         ax.grid(True)
         ax.legend(loc="best", fontsize="small")
     ax = axes[3]
-    if len(log.attitude) and len(log.truth):
-        ta = log.attitude.t_s
+    t_err, err = attitude_error(log)
+    if len(t_err):
         for k, name in enumerate(("roll", "pitch", "yaw")):
-            tv = np.interp(ta, log.truth.t_s, np.unwrap(log.truth.v[:, k]))
-            ax.plot(ta, np.degrees(wrap_pi(log.attitude.v[:, k] - tv)), lw=0.8, label=name)
+            ax.plot(t_err, np.degrees(err[:, k]), lw=0.8, label=name)
         ax.legend(loc="best", fontsize="small")
     ax.set(xlabel="time (s)", ylabel="error (deg)")
     ax.grid(True)

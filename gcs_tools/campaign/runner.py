@@ -99,6 +99,8 @@ def _crash_text(v) -> str | None:
 def run_one(job: dict) -> dict:
     """Fly ``job`` (run_id, seed, values, fixed, mission, script, hover_s, step_s, mode, out); return its row."""
     from gcs_tools.errors import GcsError
+    from link.hil import DEFAULT_TRUTH_RATE_HZ
+    from link.mavlink import mavlink
     run_dir = Path(job["out"]) / "runs" / f"{job['run_id']:04d}"
     if run_dir.exists():
         shutil.rmtree(run_dir)                     # a retried or resumed run starts clean
@@ -115,7 +117,7 @@ def run_one(job: dict) -> dict:
         with _vehicle(job["mode"], sitl_argv(job["seed"], job["values"], job["fixed"]), run_dir / "vehicle", tlog) as v:
             try:
                 v.lockstep(job["step_s"])
-                v.stream_truth()
+                v.set_message_interval(mavlink.MAVLINK_MSG_ID_SIM_STATE, DEFAULT_TRUTH_RATE_HZ)
                 for name, value in params_of(job["values"], job["fixed"]).items():
                     v.param_set(name, value)
                 metrics = _fly(v, job, phases)

@@ -70,19 +70,20 @@ def test_without_truth_the_estimate_is_used(tmp_path, tlog_writer):
     assert len(plots.plot_flight(log, tmp_path / "f", target=target)) == 5
 
 
-def test_attitude_error_is_taken_at_the_estimates_own_instants():
-    # truth at 120 Hz dated like SIM_STATE (ms), the helicopter rocking at 2 Hz; a perfect estimate at 12 Hz.
-    # Streamed at 4 Hz and interpolated, the truth would read as degrees of estimator error; at 30 Hz as less.
+def test_attitude_error_is_taken_at_shared_instants():
+    # truth at 120 Hz dated like SIM_STATE (ms), the helicopter rocking at 2 Hz, a perfect estimate. Interpolated
+    # between samples 1/4 s apart (the default SIM_STATE stream) the truth would read as degrees of estimator error.
     t = np.round(np.arange(0, 12000) / 120.0, 3)
     rock = np.radians(3.0) * np.sin(2 * np.pi * 2.0 * t)
     truth = np.column_stack([rock, -rock, 0.1 * rock + 1.0, np.full((len(t), 6), 0.0)])
-    est = plots.Series(t[::10], truth[::10, :3])
     home = plots.Home(34.7, -86.6, 200.0)
-    for every in (30, 4):                                # 4 Hz (the default stream) and 30 Hz (the truth rate)
-        log = plots.FlightLog(est, plots.Series(t[:0], np.zeros((0, 8))), plots.Series(t[::every], truth[::every]),
+    for est_every, truth_every in ((2, 4), (10, 30)):      # the demo's 60 / 30 Hz, the default streams' 12 / 4 Hz
+        log = plots.FlightLog(plots.Series(t[::est_every], truth[::est_every, :3]),
+                              plots.Series(t[:0], np.zeros((0, 8))),
+                              plots.Series(t[::truth_every], truth[::truth_every]),
                               plots.Series(t[:0], np.zeros((0, 3))), home=home)
         s = plots.summarize(log, window=(10.0, 90.0))
-        assert s["attitude_rms_error_max_deg"] < 1e-9, (every, s["attitude_rms_error_deg"])
-        assert s["attitude_samples"] >= 80 * 120 // np.lcm(10, every)     # every estimate that has its truth
-    log.truth = plots.Series(log.truth.t_s + 0.004, log.truth.v)     # no shared instant: interpolated
-    assert plots.summarize(log, window=(10.0, 90.0))["attitude_rms_error_max_deg"] > 0.1
+        assert s["attitude_rms_error_max_deg"] < 1e-9, (est_every, truth_every, s["attitude_rms_error_deg"])
+    log.attitude = plots.Series(log.attitude.t_s, log.attitude.v + [0.01, 0.02, -0.005])   # a biased estimate
+    s = plots.summarize(log, window=(10.0, 90.0))
+    assert s["attitude_rms_error_max_deg"] == pytest.approx(np.degrees(0.02)) == max(s["attitude_rms_error_deg"].values())

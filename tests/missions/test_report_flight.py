@@ -33,6 +33,6 @@ def test_every_seed_holds_position_and_altitude_and_draws_the_figures(flights):
 
 
 def test_attitude_estimate_rms_within_2_deg_on_every_seed(flights):
-    # each ATTITUDE against the truth of its own sample (gcs_tools.plots.attitude_pairs), worst axis
+    # against the truth of the same samples (SIM_STATE 30 Hz, ATTITUDE 60 Hz; gcs_tools.plots.attitude_error)
     worst = {seed: f["att_rms_deg"] for seed, (_, f) in flights.items()}
     assert max(worst.values()) <= LIMITS["att_rms_deg"], worst
