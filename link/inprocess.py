@@ -259,16 +259,15 @@ class InProcessSitl:
                 if now - last_house >= self.HOUSEKEEPING_S:
                     last_house = now
                     ap.housekeeping(now)
+                ap.flush()          # first: the replies a ground-station datagram released may let the plant step
                 if server.can_step():
                     buf = server.step()
                     ap.on_plant([m for _, m in ap.plant.wire.parse(buf)[0]], now)
-                    ap.flush()
                     if server.events:
                         self.events += server.events
                         server.events.clear()
                     continue
-                ap.flush()                      # held by a script: wait for the ground station
-                with conn.cond:
+                with conn.cond:                 # held by a script: wait for the ground station
                     conn.cond.wait_for(lambda: conn.to_vehicle or not ap.running, self.HOUSEKEEPING_S)
         except BaseException as exc:             # an autopilot or plant crash ends the run, with its traceback
             self.error, self.traceback = exc, traceback.format_exc()
