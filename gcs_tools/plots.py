@@ -10,7 +10,9 @@ Figures are in feet, since they reproduce the report's (interfaces.md 5):
   plant's truth (SIM_STATE, forwarded by the autopilot), and the error.
 
 Time is the vehicle's simulated time (``time_boot_ms``).  SIM_STATE carries no
-time, so each one takes the latest simulated time seen before it.  Desired
+time, so each one takes the latest simulated time seen before it (the
+autopilot sends a SYSTEM_TIME of the truth's own sample just before it); the
+attitude error is taken at the sparser stream's times (:func:`attitude_error`).  Desired
 values come from the autopilot's NAMED_VALUE_FLOAT control variables:
 ``alt_ref`` (m), ``phi_true`` / ``theta_true`` (the report's desired roll and
 pitch, rad), ``psi_ref`` (rad); ATTITUDE_TARGET is used when those are absent.
@@ -196,6 +198,7 @@ def summarize(log: FlightLog, target: Home | None = None, window: tuple[float, f
     if sel.any():
         rms = np.degrees(np.sqrt(np.mean(err[sel] ** 2, axis=0)))
         out["attitude_rms_error_deg"] = {name: float(rms[k]) for k, name in enumerate(("roll", "pitch", "yaw"))}
+        out["attitude_rms_error_max_deg"] = float(rms.max())      # the worst axis (issue 10's figure)
     return out
 
 

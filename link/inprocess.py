@@ -76,10 +76,10 @@ class MemoryConnection(mavutil.mavfile):
             self.to_vehicle.append(bytes(buf))
             self.cond.notify_all()
 
-    def deliver(self, data: bytes) -> None:
-        """The vehicle's end: one datagram to the ground station."""
+    def deliver(self, frames: list[bytes]) -> None:
+        """The vehicle's end: datagrams to the ground station, with one wake-up for all of them."""
         with self.cond:
-            self.to_gcs.append(data)
+            self.to_gcs.extend(frames)
             self.cond.notify_all()
 
     def select(self, timeout):
@@ -138,9 +138,9 @@ class _MemoryGcsLink:
         self.outbox.append(data)
 
     def flush(self) -> None:
-        for frame in self.outbox:
-            self.conn.deliver(frame)
-        self.outbox.clear()
+        if self.outbox:
+            self.conn.deliver(self.outbox)
+            self.outbox.clear()
 
 
 def _autopilot_class():
@@ -259,16 +259,15 @@ class InProcessSitl:
                 if now - last_house >= self.HOUSEKEEPING_S:
                     last_house = now
                     ap.housekeeping(now)
+                ap.flush()          # first: the replies a ground-station datagram released may let the plant step
                 if server.can_step():
                     buf = server.step()
                     ap.on_plant([m for _, m in ap.plant.wire.parse(buf)[0]], now)
-                    ap.flush()
                     if server.events:
                         self.events += server.events
                         server.events.clear()
                     continue
-                ap.flush()                      # held by a script: wait for the ground station
-                with conn.cond:
+                with conn.cond:                 # held by a script: wait for the ground station
                     conn.cond.wait_for(lambda: conn.to_vehicle or not ap.running, self.HOUSEKEEPING_S)
         except BaseException as exc:             # an autopilot or plant crash ends the run, with its traceback
             self.error, self.traceback = exc, traceback.format_exc()

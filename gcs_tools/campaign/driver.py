@@ -33,6 +33,10 @@ RESOURCE = "flight"           # one flight per worker at a time: nothing waits b
 ALLOWED_FAILURES = 0          # the scheduler's; the driver retries a killed run once itself
 RETRIES_AFTER_DEATH = 1
 MAX_ATTEMPTS = 6              # deaths of tasks that had not started yet do not count, up to this bound
+# A LocalCluster shares the cores with the flights: its event loops check themselves every 200 ms, not 20,
+# and its workers do not sample their own stacks every 10 ms for the dashboard's Profile page.  Measured
+# idle: the driver's scheduler 4.5 -> 2.6 % of a core, each worker 3.5 -> 1 %.
+LOCAL_CLUSTER_QUIET = {"distributed.admin.tick.interval": "200ms", "distributed.worker.profile.enabled": False}
 
 
 class CampaignError(RuntimeError):
@@ -47,7 +51,7 @@ def jobs(spec: spec_mod.Spec, out: Path, mode: str) -> list[dict]:
 
 def error_row(job: dict, text: str) -> dict:
     return {"run_id": job["run_id"], "seed": job["seed"], **job["values"], "status": "error", "error": text,
-            "sim_s": float("nan"), "wall_s": float("nan"), "truth_sha256": ""}
+            "sim_s": float("nan"), "wall_s": float("nan"), "cpu_s": float("nan"), "truth_sha256": ""}
 
 
 def _allow_failures(dask_scheduler=None, n: int = ALLOWED_FAILURES) -> None:
@@ -59,13 +63,12 @@ def connect(workers: int | None, scheduler: str | None):
     """A Client: to ``scheduler`` if given, else to a new LocalCluster.  Returns (client, cluster or None)."""
     import dask
     from distributed import Client, LocalCluster
-    dashboard = importlib.util.find_spec("bokeh") is not None
     if scheduler:
         client = Client(scheduler, timeout="30s")
         cluster = None
     else:
         with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
-                              "distributed.worker.daemon": False}):
+                              "distributed.worker.daemon": False, **LOCAL_CLUSTER_QUIET}):
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                                    resources={RESOURCE: 1},
                                    dashboard_address="127.0.0.1:0", host="127.0.0.1",
@@ -73,6 +76,13 @@ def connect(workers: int | None, scheduler: str | None):
         client = Client(cluster)
     client.run_on_scheduler(_allow_failures)
     return client, cluster
+
+
+def dashboard_link(client) -> str:
+    """The Dask dashboard's address (a LocalCluster's binds 127.0.0.1 only), or why there is none."""
+    if importlib.util.find_spec("bokeh") is None:
+        return "off (bokeh is not installed: pip install bokeh)"
+    return client.dashboard_link
 
 
 def prepare(spec_path: str | Path, out: Path, mode: str, resume: bool) -> tuple[spec_mod.Spec, list[dict]]:
@@ -134,9 +144,8 @@ def _run(spec_path, out, spec, todo, rows, counts, wall0, workers, scheduler, lo
             winfo = client.scheduler_info().get("workers", {})
             nworkers = len(winfo)
             slots = {RESOURCE: 1} if winfo and all(RESOURCE in w.get("resources", {}) for w in winfo.values()) else None
-            link = client.dashboard_link if importlib.util.find_spec("bokeh") is not None else None
-            log(f"campaign: scheduler {client.scheduler.address}, {nworkers} workers; dashboard "
-                + (link if link else "off (bokeh is not installed: pip install bokeh to get it)"))
+            log(f"campaign: scheduler {client.scheduler.address}, {nworkers} workers")
+            log(f"campaign: dashboard {dashboard_link(client)}")
             token = uuid.uuid4().hex[:8]
 
             def submit(j):

@@ -17,13 +17,13 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import resource
 import runpy
 import shutil
 import time
 import traceback
 from pathlib import Path
 
-TRUTH_HZ = 30.0                 # SIM_STATE forwarded at the plant's truth rate (link.hil.DEFAULT_TRUTH_RATE_HZ)
 REPORT_METRICS = ("hover_p95_m", "alt_min_m", "alt_max_m", "att_rms_deg", "max_tilt_deg", "landed")
 
 
@@ -70,6 +70,12 @@ def truth_sha256(tlog: Path) -> tuple[str, int]:
     return h.hexdigest(), n
 
 
+def _cpu_s() -> float:
+    """CPU seconds of this process (every thread) and of its finished children (a processes-mode pair)."""
+    c = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + c.ru_utime + c.ru_stime
+
+
 def _vehicle(mode: str, argv: list[str], workdir: Path, tlog: Path):
     if mode == "inprocess":
         from link.inprocess import inprocess_sitl
@@ -93,6 +99,7 @@ def _crash_text(v) -> str | None:
 def run_one(job: dict) -> dict:
     """Fly ``job`` (run_id, seed, values, fixed, mission, script, hover_s, step_s, mode, out); return its row."""
     from gcs_tools.errors import GcsError
+    from link.hil import DEFAULT_TRUTH_RATE_HZ
     from link.mavlink import mavlink
     run_dir = Path(job["out"]) / "runs" / f"{job['run_id']:04d}"
     if run_dir.exists():
@@ -103,14 +110,14 @@ def run_one(job: dict) -> dict:
     row = {"run_id": job["run_id"], "seed": job["seed"], **job["values"], "status": "ok", "error": ""}
     metrics: dict = {}
     phases: dict = {}
-    wall0 = time.monotonic()
+    wall0, cpu0 = time.monotonic(), _cpu_s()
     sim_s = math.nan
     tb = None
     try:
         with _vehicle(job["mode"], sitl_argv(job["seed"], job["values"], job["fixed"]), run_dir / "vehicle", tlog) as v:
             try:
                 v.lockstep(job["step_s"])
-                v.set_message_interval(mavlink.MAVLINK_MSG_ID_SIM_STATE, TRUTH_HZ)
+                v.set_message_interval(mavlink.MAVLINK_MSG_ID_SIM_STATE, DEFAULT_TRUTH_RATE_HZ)
                 for name, value in params_of(job["values"], job["fixed"]).items():
                     v.param_set(name, value)
                 metrics = _fly(v, job, phases)
@@ -137,6 +144,7 @@ def run_one(job: dict) -> dict:
         (run_dir / "traceback.txt").write_text(tb)
     row["sim_s"] = sim_s
     row["wall_s"] = round(time.monotonic() - wall0, 3)
+    row["cpu_s"] = round(_cpu_s() - cpu0, 3)
     row.update({(k if k not in row else f"metric_{k}"): x for k, x in metrics.items()})
     row["truth_sha256"], _ = truth_sha256(tlog) if tlog.is_file() else ("", 0)
     row["pid"] = os.getpid()
@@ -146,7 +154,7 @@ def run_one(job: dict) -> dict:
 def _fly(v, job: dict, phases: dict) -> dict:
     if job["mission"] == "report-flight":
         from gcs_tools.demo import fly_report_flight
-        fly_report_flight(v, job["hover_s"], log=lambda *a: None, phases=phases)
+        fly_report_flight(v, job["hover_s"], log=lambda *a: None, phases=phases, control_telemetry=False)
         return {"landed": True}
     from link.mavlink import mavlink
     from gcs_tools.mission import MissionItem
@@ -180,9 +188,7 @@ def _report_metrics(tlog: Path, phases: dict) -> dict:
     out["hover_p95_m"] = s.get("horizontal_error_p95_m", nan)
     out["alt_min_m"] = s.get("altitude_min_ft", nan) * FT_M
     out["alt_max_m"] = s.get("altitude_max_ft", nan) * FT_M
-    rms = s.get("attitude_rms_error_deg")
-    if rms:
-        out["att_rms_deg"] = math.sqrt(sum(x * x for x in rms.values()) / 3.0)
+    out["att_rms_deg"] = s.get("attitude_rms_error_max_deg", nan)
     if len(flight.truth):
         roll, pitch = flight.truth.v[:, 0], flight.truth.v[:, 1]
         out["max_tilt_deg"] = float(np.degrees(np.arccos(np.clip(np.cos(roll) * np.cos(pitch), -1, 1))).max())

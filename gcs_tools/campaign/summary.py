@@ -2,8 +2,9 @@
 
 Figures: each metric's distribution (``dist_METRIC.png``), each metric against
 each varied value (``METRIC_vs_KEY.png``; a categorical value as a strip per
-category).  The summary lists the counts by status, every metric's spread, the
-figures, and the worst runs of each metric with the command that replays them.
+category), the metric's worst runs marked (red) and named in both.  The
+summary lists the counts by status, every metric's spread, the figures, and
+the worst runs of each metric with the command that replays them.
 """
 from __future__ import annotations
 
@@ -38,18 +39,21 @@ def write_summary(out: Path) -> list[Path]:
     rows = sorted(table.read(out / "runs.csv"), key=lambda r: int(r["run_id"]))
     header = list(rows[0]) if rows else []
     vary = [k for k in meta.get("vary", []) if k in header]
-    fixed_cols = {"run_id", "seed", *vary, "status", "error", "sim_s", "wall_s", "truth_sha256", "pid"}
+    fixed_cols = {"run_id", "seed", *vary, "status", "error", "sim_s", "wall_s", "cpu_s", "truth_sha256", "pid"}
     metrics = [k for k in header if k not in fixed_cols]
     figs = _figures(out, rows, metrics, vary)
     lines = [f"# Campaign: {meta.get('mission') or 'script ' + Path(meta['script']).name}", ""]
     status = {s: sum(r["status"] == s for r in rows) for s in ("ok", "failed", "error")}
     walls = [v for v, _ in _numeric(rows, "wall_s")]
     sims = [v for v, _ in _numeric(rows, "sim_s")]
+    cpus = [v for v, _ in _numeric(rows, "cpu_s")]
     lines += [f"{len(rows)} of {meta.get('runs')} runs recorded ({meta.get('mode')} mode): "
               + ", ".join(f"{n} {s}" for s, n in status.items()), ""]
     if walls and sims:
         lines += [f"Simulated {sum(sims):.0f} s in {sum(walls):.0f} s of run wall time "
-                  f"(x{sum(sims) / max(sum(walls), 1e-9):.1f} real time per worker).", ""]
+                  f"(x{sum(sims) / max(sum(walls), 1e-9):.1f} real time per worker)"
+                  + (f" and {sum(cpus):.0f} s of CPU (x{sum(sims) / max(sum(cpus), 1e-9):.1f} per CPU second)"
+                     if cpus else "") + ".", ""]
     lines += ["Varied: " + (", ".join(f"`{k}`" for k in vary) or "nothing"), ""]
     if metrics:
         lines += ["| metric | runs | min | 5 % | median | 95 % | max | mean |", "|---|---|---|---|---|---|---|---|"]
@@ -65,13 +69,12 @@ def write_summary(out: Path) -> list[Path]:
     lines += ["## Figures", ""] + [f"![{p.stem}](figures/{p.name})" for p in figs] + [""]
     lines += ["## Worst runs", ""]
     for m in metrics:
-        vals = _numeric([r for r in rows if r["status"] != "error"], m)
-        if not vals:
+        worst = _worst(rows, m)
+        if not worst:
             continue
-        vals.sort(key=lambda vr: vr[0], reverse=m not in LOWER_IS_WORSE)
-        lines += [f"**{m}** ({'lowest' if m in LOWER_IS_WORSE else 'highest'} first)", ""]
-        lines += [f"- run {r['run_id']}: {m} = {r[m]} ({_values(r, vary)}): "
-                  f"`minirotor campaign replay {out} {r['run_id']}`" for v, r in vals[:WORST_N]]
+        lines += [f"**{m}** ({'lowest' if m in LOWER_IS_WORSE else 'highest'} first; circled in its figures)", ""]
+        lines += [f"- run {r['run_id']}: {m} = {_cell(r[m])} ({_values(r, vary)}): "
+                  f"`minirotor campaign replay {out} {r['run_id']}`" for r in worst]
         lines.append("")
     bad = [r for r in rows if r["status"] != "ok"]
     if bad:
@@ -84,8 +87,26 @@ def write_summary(out: Path) -> list[Path]:
     return [path, *figs]
 
 
+def _worst(rows, m: str) -> list[dict]:
+    """The WORST_N finished runs of metric ``m``, worst first; none if every run has the same value, and of a
+    true/false metric only the runs with the worse value."""
+    vals = _numeric([r for r in rows if r["status"] != "error"], m)
+    vals.sort(key=lambda vr: vr[0], reverse=m not in LOWER_IS_WORSE)
+    if not vals or vals[0][0] == vals[-1][0]:
+        return []
+    if {v for v, _ in vals} <= {0.0, 1.0}:
+        vals = [(v, r) for v, r in vals if v == vals[0][0]]
+    return [r for _, r in vals[:WORST_N]]
+
+
+def _cell(x: str) -> str:
+    """A runs.csv cell for people: numbers to 4 significant digits."""
+    v = _float(x) if x not in ("true", "false") else None
+    return f"{v:.4g}" if v is not None else x
+
+
 def _values(r: dict, vary) -> str:
-    return ", ".join(f"{k}={r[k]}" for k in vary) or f"seed {r['seed']}"
+    return ", ".join(f"{k}={_cell(r[k])}" for k in vary) or f"seed {r['seed']}"
 
 
 def _figures(out: Path, rows, metrics, vary) -> list[Path]:
@@ -103,20 +124,31 @@ def _figures(out: Path, rows, metrics, vary) -> list[Path]:
         ax.hist(vals, bins=min(40, max(5, len(vals) // 4)), color="tab:blue", edgecolor="white")
         ax.set_xlabel(m)
         ax.set_ylabel("runs")
-        ax.set_title(f"{m}: distribution over {len(vals)} runs")
+        worst = _worst(rows, m)
+        for r in worst:
+            ax.axvline(_float(r[m]), color="tab:red", lw=0.8, alpha=0.6)
+        ax.set_title(f"{m}: distribution over {len(vals)} runs (red: the worst)")
         paths.append(_save(fig, d / f"dist_{m}.png", plt))
         for k in vary:
-            pts = [(r[k], v) for v, r in _numeric(rows, m)]
+            pts = [(r[k], v, r) for v, r in _numeric(rows, m)]
             fig, ax = plt.subplots(figsize=(6, 4))
-            xs = [_float(x) for x, _ in pts]
+            xs = [_float(x) for x, _, _ in pts]
             if all(x is not None for x in xs):
-                ax.scatter(xs, [v for _, v in pts], s=12)
+                where = {id(r): x for x, (_, _, r) in zip(xs, pts)}
+                ax.scatter(xs, [v for _, v, _ in pts], s=12)
             else:                                  # categorical: one strip per value
-                cats = sorted({x for x, _ in pts})
-                for i, c in enumerate(cats):
-                    ys = [v for x, v in pts if x == c]
-                    ax.scatter([i] * len(ys), ys, s=12)
+                cats = sorted({x for x, _, _ in pts})
+                # spread across its strip (by run id, so the same table draws the same figure)
+                where = {id(r): cats.index(x) + 0.3 * ((int(r["run_id"]) * 0.618034) % 1.0 - 0.5) for x, _, r in pts}
+                for c in cats:
+                    sel = [(where[id(r)], v) for x, v, r in pts if x == c]
+                    ax.scatter([a for a, _ in sel], [b for _, b in sel], s=12)
                 ax.set_xticks(range(len(cats)), cats)
+            for r in worst:                        # the worst runs, circled and named as in summary.md
+                x, y = where[id(r)], _float(r[m])
+                ax.scatter([x], [y], s=80, facecolors="none", edgecolors="tab:red")
+                ax.annotate(f"run {r['run_id']}", (x, y), textcoords="offset points", xytext=(5, 4), fontsize=7,
+                            color="tab:red")
             ax.set_xlabel(k)
             ax.set_ylabel(m)
             ax.set_title(f"{m} against {k}")
