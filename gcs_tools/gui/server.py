@@ -16,6 +16,7 @@ which must carry ``Content-Type: application/json`` and the page's Origin.
 from __future__ import annotations
 
 import asyncio
+import collections
 import contextlib
 import json
 import math
@@ -36,7 +37,7 @@ from .security import TOKEN_COOKIE, Guard
 
 STATIC = Path(__file__).parent / "static"
 FRAME_PERIOD_S = 1.0 / 30.0
-CLIENT_QUEUE = 64
+MAX_PAGE_EVENTS = 2000          # events a page may fall behind by (a parameter list is ~100)
 # the page runs only its own scripts and cannot be framed by another site (clickjacking an Arm button)
 PAGE_HEADERS = {"cache-control": "no-store", "x-frame-options": "DENY", "x-content-type-options": "nosniff",
                 "content-security-policy": "default-src 'self'; connect-src 'self'; img-src 'self' data:; "
@@ -60,18 +61,44 @@ def dumps(msg) -> str:
         return json.dumps(_sanitize(msg), allow_nan=False, separators=(",", ":"))
 
 
+class PageQueue:
+    """One page's outgoing messages: every event, in order, and only the newest frame.
+
+    A page that falls behind skips frames (each is the whole state), never an event: a parameter
+    list or a mission sent once would otherwise be lost behind a burst of parameter echoes."""
+
+    def __init__(self, max_events: int = MAX_PAGE_EVENTS):
+        self.events: collections.deque[str] = collections.deque(maxlen=max_events)
+        self.frame: str | None = None
+        self._ready = asyncio.Event()
+
+    def put(self, text: str, is_frame: bool) -> None:
+        if is_frame:
+            self.frame = text
+        else:
+            self.events.append(text)
+        self._ready.set()
+
+    async def get(self) -> str:
+        while not self.events and self.frame is None:
+            self._ready.clear()
+            await self._ready.wait()
+        if self.events:
+            return self.events.popleft()
+        frame, self.frame = self.frame, None
+        return frame
+
+
 class Hub:
-    """The pages' WebSockets: each has a bounded queue; a page that falls behind loses its oldest frames."""
+    """The pages' WebSockets, one :class:`PageQueue` each."""
 
     def __init__(self):
-        self.clients: set[asyncio.Queue] = set()
+        self.clients: set[PageQueue] = set()
 
-    def publish(self, text: str) -> None:
+    def publish(self, msg: dict) -> None:
+        text, is_frame = dumps(msg), msg.get("type") == "frame"
         for q in list(self.clients):
-            if q.full():
-                with contextlib.suppress(asyncio.QueueEmpty):
-                    q.get_nowait()
-            q.put_nowait(text)
+            q.put(text, is_frame)
 
 
 MEDIA = {".js": "text/javascript", ".css": "text/css", ".html": "text/html", ".txt": "text/plain"}
@@ -99,7 +126,7 @@ def create_app(bridge: Bridge, *, token: str | None = None, allowed_hosts: froze
         due = loop.time()
         while True:
             for msg in bridge.poll():
-                hub.publish(dumps(msg))
+                hub.publish(msg)
             due += frame_period_s
             now = loop.time()
             while due <= now:
@@ -183,7 +210,7 @@ def create_app(bridge: Bridge, *, token: str | None = None, allowed_hosts: froze
 
     async def ws(websocket: WebSocket):
         await websocket.accept()
-        q: asyncio.Queue = asyncio.Queue(maxsize=CLIENT_QUEUE)
+        q = PageQueue()
         hello = {"type": "hello", "url": bridge.url, "limits": forms.limits_for_page(),
                  "modes": [m.name for m in MODES], **bridge.snapshot()}
         await websocket.send_text(dumps(hello))

@@ -45,7 +45,7 @@ def _vehicle_stream(n: int, drop: set[int]):
             codec.seq = seq % 256
             data = m.pack(codec)
             if seq not in drop:
-                conn.deliver(data)
+                conn.deliver([data])
                 sent += 1
         deadline = time.monotonic() + 5.0
         while v.link_stats.received < sent and time.monotonic() < deadline:
