@@ -47,19 +47,22 @@ def test_waypoint_moved_in_flight_by_reuploading(airborne):
 def _yaw_rise_time(v, step_deg):
     """Simulated seconds from 10 % to 63 % of a heading step, holding position.
 
-    Measured on the attitude alone, so the command's arrival time (a few wall
-    milliseconds are a tenth of a simulated second here) does not count.
+    Timed by the ATTITUDE messages' own time_boot_ms, every one of them kept
+    (``listen``), not by when the script saw them: at the SITL's speed a few
+    wall milliseconds of a loaded machine are a tenth of a simulated second.
     """
     start = math.degrees(v.attitude.yaw_rad)
     lat, lon = point(v, 0.0, 0.0)
-    v.reposition(lat, lon, CRUISE_ALT_M, yaw_deg=start + step_deg)
 
-    def fraction(v):
-        return ((math.degrees(v.attitude.yaw_rad) - start + 180.0) % 360.0 - 180.0) / step_deg
-    v.wait_until(lambda v: fraction(v) >= 0.10, timeout_sim_s=20)
-    t10 = v.sim_time_s
-    v.wait_until(lambda v: fraction(v) >= 0.63, timeout_sim_s=20)
-    return v.sim_time_s - t10
+    def fraction(yaw_rad):
+        return ((math.degrees(yaw_rad) - start + 180.0) % 360.0 - 180.0) / step_deg
+    with v.listen("ATTITUDE") as tap:
+        v.reposition(lat, lon, CRUISE_ALT_M, yaw_deg=start + step_deg)
+        v.wait_until(lambda v: fraction(v.attitude.yaw_rad) >= 0.63, timeout_sim_s=20)
+        msgs = v.drain(tap)
+    t10 = next(m.time_boot_ms for m in msgs if fraction(m.yaw) >= 0.10)
+    t63 = next(m.time_boot_ms for m in msgs if fraction(m.yaw) >= 0.63)
+    return (t63 - t10) / 1000.0
 
 
 def test_heading_gain_changed_in_flight_changes_the_response(airborne):
