@@ -51,14 +51,14 @@ def test_page_loads_clean_and_is_interactive(rig, page, browser):
 
 def test_live_values_move(rig, page):
     page.wait_for_function("document.querySelector('[data-field=gps]').textContent.includes('fix')", timeout=10000)
-    seen, gyro, t_sim = set(), set(), []
+    att_t, gyro, t_sim = set(), set(), []
     for _ in range(8):
         rig.v.wait_sim_s(0.25)
-        seen.add((_text(page, '[data-field="roll_deg"]'), _text(page, '[data-field="pitch_deg"]'),
-                  _text(page, '[data-field="yaw_deg"]')))
+        att_t.add(page.evaluate("window.__gui.shown.at(-1)[0]"))     # time_boot_ms of the ATTITUDE on screen
         gyro.add(_text(page, "#s-gyro"))
         t_sim.append(float(_text(page, "#tsim")))
-    assert len(seen) >= 2, f"the attitude on the page did not change: {seen}"    # standing still: 0.1 deg steps
+    # a new ATTITUDE on screen at (nearly) every look: standing still, its text may not change at 0.1 deg
+    assert len(att_t) >= 6, f"the attitude on the page was not refreshed: {sorted(att_t)}"
     assert len(gyro) >= 4, f"the raw gyro on the page did not change: {gyro}"
     assert t_sim[-1] > t_sim[0], t_sim
     err = _text(page, '[data-field="est_err_deg"]')
