@@ -102,7 +102,6 @@ class MavProxy:
             m = self.expect(pattern, max(0.5, deadline - time.monotonic()))
             if type(want)(m.group(1)) == want or time.monotonic() > deadline:
                 return m
-            time.sleep(0.2)
 
     def output(self) -> list[str]:
         with self._lock:

@@ -49,7 +49,7 @@ def _vehicle_stream(n: int, drop: set[int]):
                 sent += 1
         deadline = time.monotonic() + 5.0
         while v.link_stats.received < sent and time.monotonic() < deadline:
-            time.sleep(0.01)
+            v.wait_for_update(0.1)
         fb = FrameBuilder()
         wall = time.time()
         for m in v.drain(tap):
