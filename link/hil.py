@@ -23,6 +23,18 @@ the trajectory depends only on the seed and the commands, never on timing.
 For ``n < 1 + latency`` the initial command (disarmed, servos centred,
 throttle 0) acts.
 
+Datagrams.  A UDP datagram may carry several MAVLink frames, whole and in
+order (MAVLink over UDP allows it; pymavlink, QGroundControl and MAVSDK parse
+every frame of a datagram).  In lockstep the plant sends its samples ``batch``
+to a datagram (``minirotor plant --batch``, default ``latency // 2``): datagram
+``j`` holds the frames of samples ``(j-1)*batch + 1 .. j*batch``, each sample's
+HIL_SENSOR [+ HIL_GPS] [+ SIM_STATE] in turn, the packing fixed by the sample
+index, never by timing.  ``batch <= latency + 1``, so the replies the plant
+needs to fill a datagram all answer earlier datagrams.  The autopilot handles
+every sample of what it read and answers them all in one datagram.  Which
+reply acts at which step is the latency rule above only: packing changes the
+number of sends, never the trajectory.  Free-running, every sample goes alone.
+
 The per-sample samples are immutable NamedTuples (several are built every
 sample: a NamedTuple costs a fifth of a frozen dataclass to make); GpsSample
 (5 Hz) stays a frozen dataclass.  The bytes on the
@@ -32,7 +44,8 @@ pymavlink messages: the reference it is tested against).
 The autopilot answers a repeated sample (same ``time_usec`` as one it already
 answered) with the same reply, without running its loops again.  A new
 autopilot announces itself with a HEARTBEAT to the plant port; the plant then
-sends its unanswered samples there.
+sends its unanswered samples there.  Re-sent samples go in the datagrams they
+first went in, byte for byte.
 """
 from __future__ import annotations
 

@@ -37,8 +37,9 @@ def build_plant(plant_argv: list[str]):
     from plant.model import Helicopter
     a = pp.build_parser("minirotor plant").parse_args(plant_argv)
     heli = Helicopter(sensors=a.sensors, seed=a.seed, home=a.home, wind=a.wind, rate_hz=a.rate)
+    batch = a.batch if a.batch is not None else pp.default_batch(a.latency)
     return HilServer(heli, new_codec(1 + a.instance, 25), latency=a.latency, truth_rate_hz=a.truth_rate,
-                     lockstep=True)
+                     lockstep=True, batch=batch)
 
 
 def build_flight_core(args, workdir: Path):
@@ -261,8 +262,9 @@ class InProcessSitl:
                     ap.housekeeping(now)
                 ap.flush()          # first: the replies a ground-station datagram released may let the plant step
                 if server.can_step():
-                    buf = server.step()
-                    ap.on_plant([m for _, m in ap.plant.wire.parse(buf)[0]], now)
+                    buf = server.step()              # None while its datagram fills (plant.lockstep)
+                    if buf is not None:
+                        ap.on_plant([m for _, m in ap.plant.wire.parse(buf)[0]], now)
                     if server.events:
                         self.events += server.events
                         server.events.clear()

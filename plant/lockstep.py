@@ -9,6 +9,13 @@ reply to sample ``n - latency``; before that reply exists the plant waits.
 For ``n - latency < 1`` the initial command (disarmed, centred, throttle 0)
 acts.  So up to ``latency`` samples are in flight and plant and autopilot
 run in parallel; the trajectory depends on the seed and commands only.
+
+Packing (link.hil docstring, "Datagrams"): in lockstep the samples go out
+``batch`` to a datagram, samples ``(j-1)*batch + 1 .. j*batch`` in datagram
+``j``, whatever the timing, so the bytes on the wire are as deterministic as the
+trajectory.  With ``batch <= latency + 1`` every reply a datagram's samples
+need belongs to an earlier datagram: the plant never waits on a sample it has
+not sent.
 """
 from __future__ import annotations
 
@@ -34,16 +41,20 @@ class HilServer:
     """Pipelined lockstep state machine around a :class:`plant.model.Helicopter`."""
 
     def __init__(self, heli, codec, latency: int = hil.DEFAULT_LATENCY_SAMPLES,
-                 truth_rate_hz: float = hil.DEFAULT_TRUTH_RATE_HZ, lockstep: bool = True):
+                 truth_rate_hz: float = hil.DEFAULT_TRUTH_RATE_HZ, lockstep: bool = True, batch: int = 1):
         self.heli = heli
         self.codec = codec
         self.wire = HilCodec(codec)          # struct codec for the HIL frames, pymavlink for the rest
         self.latency = int(latency)
         self.lockstep = lockstep
+        self.batch = int(batch) if lockstep else 1      # samples per datagram
+        if not 1 <= self.batch <= self.latency + 1:
+            raise ValueError(f"batch {batch}: want 1 .. latency + 1 = {self.latency + 1} samples per datagram")
+        self._chunk: list[bytes] = []        # frames of the samples of the datagram being filled
         self.truth_every = max(1, int(round(heli.rate_hz / truth_rate_hz)))
         self.n = heli.k                      # samples produced so far
         self.replies: dict[int, hil.ActuatorCommand] = {}
-        self.outbox: dict[int, bytes] = {}   # sample index -> datagram, until answered
+        self.outbox: dict[int, bytes] = {}   # sample index -> the datagram it went in, until answered
         self.latest = hil.INITIAL_COMMAND    # free-running: the newest command
         self.latest_k = 0
         self.count = Counters()
@@ -99,8 +110,13 @@ class HilServer:
         k = self.needed()
         return k < 1 or k in self.replies
 
-    def step(self) -> bytes:
-        """Advance one sample and return the datagram to send (HIL_SENSOR [+ HIL_GPS] [+ SIM_STATE])."""
+    def step(self) -> bytes | None:
+        """Advance one sample; return the datagram to send now, or None while the datagram fills.
+
+        A sample's frames are HIL_SENSOR [+ HIL_GPS] [+ SIM_STATE] [+ STATUSTEXT];
+        the datagram holds the frames of ``batch`` samples in order (one sample
+        when free-running).
+        """
         k = self.needed()
         if self.lockstep:
             cmd = hil.INITIAL_COMMAND if k < 1 else self.replies.pop(k)
@@ -125,13 +141,30 @@ class HilServer:
             self.events.append(f"{why} at t={heli.t_us / 1e6:.2f} s")
             buf += w.pack(mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_CRITICAL, why[:50].encode(), 0, 0))
         self.count.samples += 1
-        if self.lockstep:
-            self.outbox[self.n] = buf
-            if len(self.outbox) > self.latency + 1:
-                for old in [j for j in self.outbox if j <= self.n - self.latency - 1]:
-                    del self.outbox[old]
+        if not self.lockstep:
+            return buf
+        self._chunk.append(buf)
+        return self.flush() if self.n % self.batch == 0 else None
+
+    def flush(self) -> bytes | None:
+        """The datagram of the samples stepped since the last one (None if there are none): at a full
+        ``batch`` from :meth:`step`, or when the plant stops part-way through one."""
+        if not self._chunk:
+            return None
+        buf = b"".join(self._chunk) if len(self._chunk) > 1 else self._chunk[0]
+        for j in range(self.n - len(self._chunk) + 1, self.n + 1):
+            self.outbox[j] = buf
+        self._chunk.clear()
+        if len(self.outbox) > self.latency + self.batch:
+            for old in [j for j in self.outbox if j <= self.n - self.latency - 1]:   # answered, by the rule
+                del self.outbox[old]
         return buf
 
     def unanswered(self) -> list[bytes]:
-        """Datagrams of the samples still in flight, oldest first (to re-send)."""
-        return [self.outbox[j] for j in sorted(self.outbox)]
+        """The datagrams sent with a sample still unanswered, oldest first, as they were sent (to re-send)."""
+        out: list[bytes] = []
+        for j in sorted(self.outbox):
+            buf = self.outbox[j]
+            if not out or out[-1] is not buf:
+                out.append(buf)
+        return out

@@ -5,7 +5,9 @@ HIL_ACTUATOR_CONTROLS or HEARTBEAT datagram names it).  Lockstep (default):
 the pipelined protocol of link/hil.py run by :class:`plant.lockstep.HilServer`;
 ``--speedup X`` paces it to X times real time, 0 = as fast as both sides go.
 ``--free-running``: the plant runs on the wall clock x speed-up with the newest
-command it has.
+command it has.  In lockstep the samples go ``--batch`` to a datagram (default
+``latency // 2``: half the pipeline, so that one datagram is with the autopilot
+while the plant fills the next; link/hil.py, "Datagrams").
 
 A silent autopilot never hangs the plant: waits are bounded (the unanswered
 samples are re-sent every ``RESEND_S`` of wall time, one warning line after
@@ -61,11 +63,18 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     ap.add_argument("--rate", type=float, default=hil.DEFAULT_RATE_HZ, help="HIL_SENSOR rate, Hz")
     ap.add_argument("--latency", type=int, default=hil.DEFAULT_LATENCY_SAMPLES,
                     help="modelled actuator latency in samples (the lockstep pipeline depth)")
+    ap.add_argument("--batch", type=int, default=None,
+                    help="lockstep: samples per datagram, 1 .. latency + 1 (default latency // 2, at least 1)")
     ap.add_argument("--truth-rate", type=float, default=hil.DEFAULT_TRUTH_RATE_HZ, help="SIM_STATE rate, Hz")
     ap.add_argument("--duration", type=float, default=0.0, help="stop after this many simulated seconds (0 = run until stopped)")
     ap.add_argument("--warn-after", type=float, default=WARN_S, metavar="S",
                     help="wall seconds without the needed reply before the one warning line")
     return ap
+
+
+def default_batch(latency: int) -> int:
+    """Samples per datagram: half the pipeline, so two datagrams are in flight and both processes stay busy."""
+    return max(1, latency // 2)
 
 
 class _Stop:
@@ -75,8 +84,10 @@ class _Stop:
 def main(argv=None, prog: str = "minirotor plant") -> int:
     args = build_parser(prog).parse_args(argv)
     port = args.plant_port if args.plant_port is not None else BASE_PORT + args.instance
-    if args.rate <= 0 or args.latency < 1:
-        print(f"{prog}: --rate must be > 0 and --latency >= 1", file=sys.stderr)
+    if args.batch is None:
+        args.batch = default_batch(args.latency)
+    if args.rate <= 0 or args.latency < 1 or not 1 <= args.batch <= args.latency + 1:
+        print(f"{prog}: --rate must be > 0, --latency >= 1 and --batch 1 .. latency + 1", file=sys.stderr)
         return 2
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
@@ -97,14 +108,15 @@ def main(argv=None, prog: str = "minirotor plant") -> int:
     heli = Helicopter(sensors=args.sensors, seed=args.seed, home=args.home, wind=args.wind, rate_hz=args.rate)
     codec = new_codec(1 + args.instance, 25)
     server = HilServer(heli, codec, latency=args.latency, truth_rate_hz=args.truth_rate,
-                       lockstep=not args.free_running)
+                       lockstep=not args.free_running, batch=args.batch)
     stop = _Stop()
 
     def on_signal(signum, frame):
         stop.flag = True
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    mode = "free-running" if args.free_running else f"lockstep (latency {args.latency} samples)"
+    mode = "free-running" if args.free_running else \
+        f"lockstep (latency {args.latency} samples, {server.batch} a datagram)"
     speed = "as fast as possible" if args.speedup <= 0 and not args.free_running else f"x{args.speedup or 1.0:g}"
     print(f"plant: listening on udp 127.0.0.1:{port}, {mode}, {args.rate:g} Hz, {speed}, "
           f"seed {args.seed}, sensors {args.sensors}, home {args.home[0]:.6f},{args.home[1]:.6f},"
@@ -123,7 +135,8 @@ def main(argv=None, prog: str = "minirotor plant") -> int:
 
 
 def _run(sock, server: HilServer, args, stop: _Stop) -> None:
-    """The loop.  Per sample in lockstep: one sendto, and one blocking recvfrom while the reply is not in."""
+    """The loop.  Per datagram in lockstep (``batch`` samples): one sendto, and one blocking recvfrom while
+    the reply is not in."""
     heli = server.heli
     peer = None
     recvfrom = sock.recvfrom
@@ -173,6 +186,9 @@ def _run(sock, server: HilServer, args, stop: _Stop) -> None:
                 drain()
             continue
         if end_us is not None and heli.t_us >= end_us:
+            buf = server.flush()             # the samples of a part-filled datagram
+            if buf is not None:
+                _send(buf, peer)
             break
         if not server.lockstep:
             drain()                  # free-running: take the newest commands before each step
@@ -211,7 +227,9 @@ def _run(sock, server: HilServer, args, stop: _Stop) -> None:
                 continue
             if now - due > 0.5:        # far behind (machine too slow): re-anchor instead of bursting
                 wall0, sim0 = now, heli.t_us
-        _send(server.step(), peer)
+        buf = server.step()
+        if buf is not None:
+            _send(buf, peer)
         for line in server.events:
             print(line, flush=True)
         server.events.clear()

@@ -2,12 +2,14 @@
 
 It announces itself to the plant with a HEARTBEAT, answers every new
 HIL_SENSOR with one HIL_ACTUATOR_CONTROLS (time_usec echoed), answers a
-repeated sample with the same reply, and hashes the first copy of every
-datagram it receives.  The script: disarmed for 0.5 s, then armed with the
+repeated sample with the same reply, the replies to one datagram's samples in
+one datagram, and hashes the frames of every new sample (its HIL_SENSOR and
+what came with it, sequence numbers included: however the plant packs them in
+datagrams, link/hil.py).  The script: disarmed for 0.5 s, then armed with the
 throttle at nominal rpm, the hover-trim swash plate with the collective held
 low until 6 s, and a tail damper fed from the (noisy) gyro, so the replies
 depend on what the plant sent.  At the end it prints one line:
-``samples N sha256 HEX wall_s W``.
+``samples N sha256 HEX datagrams D wall_s W`` (D: the datagrams that brought a new sample).
 """
 from __future__ import annotations
 
@@ -54,6 +56,7 @@ def main(argv=None) -> int:
     t0 = time.monotonic()
     last_hb = t0
     silenced = False
+    datagrams = 0
     while len(answered) < args.samples:
         now = time.monotonic()
         if now - t0 > args.timeout:
@@ -67,23 +70,32 @@ def main(argv=None) -> int:
         except socket.timeout:
             continue
         msgs, _bad = parse_datagram(codec, data)
+        replies, fresh, any_new = [], False, False
         for m in msgs:
             if m.get_type() != "HIL_SENSOR":
+                if fresh:
+                    digest.update(m.get_msgbuf())     # what came with a new sample (GPS, truth)
                 continue
             t_us = m.time_usec
-            if t_us in answered:
-                sock.sendto(answered[t_us], plant)
+            fresh = t_us not in answered
+            if not fresh:
+                replies.append(answered[t_us])
                 continue
             if args.silent_after and len(answered) == args.silent_after and not silenced:
                 silenced = True
                 time.sleep(args.silent_s)
                 sock.sendto(hb, plant)        # "restarted": announce again
                 break
-            digest.update(data)
+            if not any_new:
+                any_new = True
+                datagrams += 1
+            digest.update(m.get_msgbuf())
             reply = hil.encode_actuators(script(t_us, m.zgyro, trim)).pack(codec)
             answered[t_us] = reply
-            sock.sendto(reply, plant)
-    print(f"samples {len(answered)} sha256 {digest.hexdigest()} wall_s {time.monotonic() - t0:.3f}", flush=True)
+            replies.append(reply)
+        if replies:
+            sock.sendto(b"".join(replies), plant)    # one datagram for the samples of one (link/hil.py)
+    print(f"samples {len(answered)} sha256 {digest.hexdigest()} datagrams {datagrams} wall_s {time.monotonic() - t0:.3f}", flush=True)
     return 0
 
 

@@ -4,7 +4,10 @@ The plant binds its port; the autopilot sends there from an ephemeral port.
 Until samples flow, a HEARTBEAT every ``ANNOUNCE_S`` (wall) tells the plant
 where the autopilot is.  Every HIL_SENSOR gets exactly one HIL_ACTUATOR_CONTROLS;
 a repeated sample (the plant re-sends what it thinks was lost) gets the cached
-reply again, so the plant's trajectory never depends on timing.
+reply again, at once, so the plant's trajectory never depends on timing.  A
+datagram may hold several samples (link/hil.py, "Datagrams"): the replies to
+the new samples one :meth:`PlantLink.receive` read go back together in one
+datagram (:meth:`PlantLink.flush`).
 
 A sample from before the cached replies cannot be a re-send: it comes from a
 new plant whose clock started again (a restarted ``minirotor plant`` on the

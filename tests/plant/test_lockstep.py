@@ -86,3 +86,54 @@ def test_crash_is_reported_once_in_band():
                 texts.append(m.text)
     assert len(texts) == 1 and "CRASH" in texts[0]
     assert len(srv.events) == 1 and h.crashed
+
+
+def _replies(ap, buf):
+    """The toy autopilot's answer to one datagram: one datagram with a reply per sample."""
+    msgs = parse_datagram(ap, buf)[0]
+    return msgs, b"".join(hil.encode_actuators(controller(m)).pack(ap) for m in msgs if m.get_type() == "HIL_SENSOR")
+
+
+@pytest.mark.parametrize("answer", ["as late as the pipeline allows", "at once"])
+def test_packing_samples_in_datagrams_changes_the_sends_not_the_run(answer):
+    runs = {}
+    for batch in (1, 2, 3, 5):                        # latency 4: up to latency + 1 samples a datagram
+        srv = HilServer(Helicopter(sensors="typical", seed=4), new_codec(1, 25), latency=4, batch=batch)
+        ap = new_codec(255, 1)
+        frames, sizes, inbox = [], [], []
+        for _ in range(300):
+            assert srv.can_step()                      # never waits on a sample it has not sent
+            buf = srv.step()
+            if buf is not None:
+                msgs, reply = _replies(ap, buf)
+                frames += [m.get_msgbuf() for m in msgs]
+                sizes.append([srv.k_of(m.time_usec) for m in msgs if m.get_type() == "HIL_SENSOR"])
+                inbox.append(reply)
+            while inbox and (answer == "at once" or not srv.can_step()):
+                srv.on_datagram(inbox.pop(0))
+        assert sizes == [list(range(j * batch + 1, (j + 1) * batch + 1)) for j in range(300 // batch)]
+        runs[batch] = (srv.heli.t_us, tuple(srv.heli.s), frames)
+    assert runs[2] == runs[1] and runs[3] == runs[1] and runs[5] == runs[1]    # bit for bit, frame for frame
+
+
+def test_a_batch_is_re_sent_as_it_was_sent_and_a_part_filled_one_on_flush():
+    srv = HilServer(Helicopter(), new_codec(1, 25), latency=4, batch=2)
+    sent = [srv.step() for _ in range(5)]
+    assert sent[0] is None and sent[2] is None and sent[4] is None
+    assert srv.unanswered() == [sent[1], sent[3]]      # sample 5 is not sent yet
+    ap = new_codec(255, 1)
+    msgs, reply = _replies(ap, sent[1])
+    first = parse_datagram(new_codec(255, 1), reply)[0][0].pack(ap)      # the reply to sample 1 only
+    srv.on_datagram(first)
+    assert srv.unanswered() == [sent[1], sent[3]]      # sample 2 of the first datagram is still unanswered
+    srv.on_datagram(reply)
+    assert srv.unanswered() == [sent[3]] and srv.count.duplicates == 1
+    last = srv.flush()
+    assert [m.get_type() for m in parse_datagram(new_codec(255, 1), last)[0]] == ["HIL_SENSOR"]
+    assert srv.unanswered() == [sent[3], last] and srv.flush() is None
+
+
+@pytest.mark.parametrize("batch", [0, 6])
+def test_a_batch_the_pipeline_cannot_fill_is_refused(batch):
+    with pytest.raises(ValueError):
+        HilServer(Helicopter(), new_codec(1, 25), latency=4, batch=batch)

@@ -44,12 +44,14 @@ def plant(*args, port=None):
         end_processes([proc])
 
 
-def run_responder(port, samples=1200):
+def run_responder(port, samples=1200, datagrams=False):
+    """The hash of the frames of every sample (and how many datagrams brought them, if asked)."""
     out = subprocess.run([sys.executable, "-m", "plant.responder", "--plant-port", str(port),
                           "--samples", str(samples), "--timeout", "60"],
                          cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=90)
     assert out.returncode == 0, out.stderr
-    return out.stdout.split()[3]
+    words = out.stdout.split()
+    return (words[3], int(words[5])) if datagrams else words[3]
 
 
 def test_lockstep_is_deterministic_byte_for_byte():
@@ -60,6 +62,20 @@ def test_lockstep_is_deterministic_byte_for_byte():
             hashes.append(run_responder(port, 1200))
     assert hashes[0] == hashes[1]
     assert hashes[0] != hashes[2]
+
+
+def test_samples_packed_in_datagrams_give_the_same_frames_and_truth():
+    """``--batch``: 1, 2 (the default at latency 4) or 5 (latency + 1) samples a datagram, same frames (sensor,
+    GPS, SIM_STATE truth, sequence numbers) for the same seed: packing changes the sends, not the run."""
+    got = {}
+    for batch in (1, 2, 5):
+        with plant("--seed", "11", "--speedup", "0", "--sensors", "report", "--wind", "3,250,1.5",
+                   "--latency", "4", "--batch", str(batch)) as (proc, port):
+            assert f"latency 4 samples, {batch} a datagram" in proc.first_line
+            got[batch] = run_responder(port, 1200, datagrams=True)
+    assert got[1][0] == got[2][0] == got[5][0]
+    for batch, (_, datagrams) in got.items():
+        assert datagrams == -(-1200 // batch)       # fixed packing: samples (j-1)B+1 .. jB in datagram j
 
 
 class Autopilot:
