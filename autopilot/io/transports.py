@@ -77,8 +77,12 @@ class Link:
             self.outbox.setdefault(target, []).append(data)
 
     def flush(self) -> None:
-        """Send the queued frames, several to a datagram (at most MAX_DATAGRAM bytes, whole frames)."""
+        """Send the queued frames, several to a datagram (at most MAX_DATAGRAM bytes, whole frames); on a
+        TCP link (a byte stream, no datagram to fill) all of them in one write."""
         for target, frames in self.outbox.items():
+            if self.stream:
+                self.transport.write(self, b"".join(frames), target)
+                continue
             chunk, size = [], 0
             for f in frames:
                 if chunk and size + len(f) > MAX_DATAGRAM:
