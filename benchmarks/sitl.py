@@ -90,11 +90,13 @@ def whole(tree: Path, short: float, long: float, runs: int) -> list[float]:
 
 def stages(tree: Path, sim_s: float) -> tuple[dict, dict]:
     """Both processes with stage timers (benchmarks/sitl_stages.py probe); returns (autopilot, plant) figures."""
-    probe = tree / "benchmarks" / "sitl_stages.py"
-    if tree != ROOT:
-        shutil.copy(ROOT / "benchmarks" / "sitl_stages.py", probe)
     with tempfile.TemporaryDirectory() as wd:
         wd = Path(wd)
+        probe = tree / "benchmarks" / "sitl_stages.py"
+        if tree != ROOT:        # this harness's probe on the other tree's code, copied beside it, not into it
+            probe = wd / "probe" / "benchmarks" / "sitl_stages.py"
+            probe.parent.mkdir(parents=True)
+            shutil.copy(ROOT / "benchmarks" / "sitl_stages.py", probe)
         port = free_udp_port()
         plant = subprocess.Popen([sys.executable, str(probe), "plant", str(wd / "plant.json"), "--",
                                   "--plant-port", str(port), "--speedup", "0", *WORLD],

@@ -11,7 +11,9 @@ Two uses, both by :mod:`benchmarks.sitl`:
 * ``python benchmarks/sitl_stages.py plant|autopilot OUT.json -- ARGS``: the real
   process (``plant.process.main`` / ``autopilot.process.main``) with the same
   stage timers patched in; on exit it writes the stage totals, the process's
-  CPU time and its sample count to ``OUT.json``.
+  CPU time from its first sample on (its start-up, e.g. building the
+  helicopter's IMU, is no per-sample cost: written apart) and its sample count
+  to ``OUT.json``.
 
 A stage timer reads ``time.thread_time`` (CPU time: a loaded machine's
 preemptions do not count) before and after a function; the clock's own cost is
@@ -292,6 +294,8 @@ def probe(which: str, out_path: str, argv: list[str]) -> int:
         on_sensor = vehicle.Vehicle.on_sensor
 
         def counted(self, *a, **kw):
+            if not counter["samples"]:
+                first["cpu0"] = time.process_time()
             counter["samples"] += 1
             return on_sensor(self, *a, **kw)
         vehicle.Vehicle.on_sensor = counted
@@ -303,20 +307,25 @@ def probe(which: str, out_path: str, argv: list[str]) -> int:
         step = model.Helicopter.step
 
         def counted(self, *a, **kw):
+            if not counter["samples"]:
+                first["cpu0"] = time.process_time()
             counter["samples"] += 1
             return step(self, *a, **kw)
         model.Helicopter.step = counted
         names = PLANT_STAGES
     cpu0 = time.process_time()
-    first = {}
+    first: dict = {}          # cpu0: the process's CPU time at its first sample
 
     try:
         return proc.main(argv)
     finally:
-        cpu = time.process_time() - cpu0
+        end = time.process_time()
+        start = first.get("cpu0", cpu0)        # from the first sample on: start-up is not a per-sample cost
+        cpu = end - start
         n = max(1, counter["samples"])
         Path(out_path).write_text(json.dumps({"which": which, "samples": counter["samples"], "cpu_s": cpu,
-                                              "us": per_sample_us(st, cpu, n, names), **first}))
+                                              "startup_cpu_s": start - cpu0,
+                                              "us": per_sample_us(st, cpu, n, names)}))
 
 
 if __name__ == "__main__":
