@@ -1,7 +1,9 @@
 """Pure helicopter dynamics: state derivative, RK4 step, ground contact, ISA (no I/O).
 
-The state is a flat tuple of 19 floats (pure-Python float math: numpy calls on
-3-vectors cost about 1 us each, more than the whole rotor model here)::
+The state is a flat sequence of 19 floats; the derivative and the RK4 step are
+compiled with numba (``njit``, cached on disk, no fastmath: the IEEE operations
+in the written order, the same bits as CPython running the same source; one RK4
+step costs a few microseconds in place of about 25 in CPython)::
 
     0-2   n, e, d          position, local NED about home, m (d = 0 is the ground)
     3-5   vn, ve, vd       velocity, NED, m/s
@@ -56,6 +58,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+
 from plant.params import (G_M_S2, ISA_LAPSE_K_M, ISA_P0_PA, ISA_T0_K, R_AIR, HeliParams)
 
 N_STATE = 19
@@ -102,216 +107,251 @@ def quat_from_euler(roll, pitch, yaw):
             cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
 
 
-def make_derivative(P: HeliParams):
+# the constant vector the kernels read (make_derivative builds it from the parameters, in this order)
+_CONSTANTS = ("inv_m ixx iyy izz g R A kT kQ0 kB3 kB2 kappa ge_R4 ge_zmax ge_zmin ge_exp cchi schi k_bell k_hil "
+              "taus0_om ma h kb inv_om_nom2 tau0_om om_floor kmu2 Rt At kTt kQt0 ngear lt zt sx sy sz i_rot "
+              "q_fric kg cg kgt cgt mu_g aero").split()
+
+
+def make_derivative(P: HeliParams) -> "Derivative":
     """Return ``f(s, u, anchors) -> ds/dt`` (19-tuple) for parameters ``P``.
 
     ``anchors`` is None (far from the ground: the skids are not evaluated) or a
     list of four (n, e) bristle anchors, None for a point not in contact.
-    Constants are bound in the closure so the call costs only its arithmetic.
     """
-    m = P.MASS_KG
-    inv_m = 1.0 / m
-    ixx, iyy, izz = P.IXX, P.IYY, P.IZZ
-    g = G_M_S2 if P.GRAVITY else 0.0
-    c23 = 2.0 / 3.0
     R = P.MR_R_M
     A = math.pi * R * R
-    kT = P.MR_LIFT_SLOPE * P.MR_BLADES * P.MR_CHORD_M * R * R / 4.0      # x rho x Omega
     sigma = P.MR_BLADES * P.MR_CHORD_M / (math.pi * R)
-    kQ0 = A * R ** 3 * sigma * P.MR_CD0 / 8.0                             # x rho x Omega^2
     B = P.MR_TIP_LOSS
-    kB3, kB2 = c23 * B ** 3, B * B
-    kappa = P.MR_KAPPA
-    ge_R4, ge_zmax, ge_zmin = R / 4.0, 3.0 * R, 0.6 * R
-    chi = P.HEAD_PHASE_RAD
-    cchi, schi = math.cos(chi), math.sin(chi)
-    k_bell, k_hil = 1.0 - P.K_HILLER, P.K_HILLER
-    taus0_om = P.TAU_FLYBAR_S * P.MR_OMEGA_NOM
-    ma = 8.0 / 3.0 * R ** 3                                               # x rho
-    h = P.MR_H_M
-    kb = P.K_BETA
-    inv_om_nom2 = 1.0 / P.MR_OMEGA_NOM ** 2
-    tau0_om = P.TAU_FLAP_S * P.MR_OMEGA_NOM
-    om_floor = 0.2 * P.MR_OMEGA_NOM
-    kmu2 = 2.0 * P.K_MU
     Rt = P.TR_R_M
     At = math.pi * Rt * Rt
-    kTt = P.TR_LIFT_SLOPE * P.TR_BLADES * P.TR_CHORD_M * Rt * Rt / 4.0
-    kQt0 = At * Rt ** 3 * (P.TR_BLADES * P.TR_CHORD_M / (math.pi * Rt)) * P.MR_CD0 / 8.0
-    ngear = P.TR_GEAR
-    lt = P.TR_L_M
-    zt = P.Z_TR_M
-    sx, sy, sz = 0.5 * P.FUS_SX_M2, 0.5 * P.FUS_SY_M2, 0.5 * P.FUS_SZ_M2
-    i_rot = P.MR_I_ROT
-    q_fric = P.MR_FRICTION_NM
-    pts = P.SKID_POINTS
-    kg, cg, kgt, cgt, mu_g = (P.GROUND_K_N_M, P.GROUND_C_NS_M, P.GROUND_KT_N_M,
-                              P.GROUND_CT_NS_M, P.GROUND_MU)
-    aero = P.AERO
-    sqrt = math.sqrt
-    tanh = math.tanh
-
-    def f(s, u, anchors):
-        n, e, d, vn, ve, vd, qx, qy, qz, qw, p, q, r, a1, b1, vi, om, c1, d1 = s
-        # T_IB^T = body -> NED rotation
-        xx, yy, zz = qx * qx, qy * qy, qz * qz
-        xy, xz, yz = qx * qy, qx * qz, qy * qz
-        wx, wy, wz = qw * qx, qw * qy, qw * qz
-        r00 = 1.0 - 2.0 * (yy + zz); r01 = 2.0 * (xy - wz); r02 = 2.0 * (xz + wy)
-        r10 = 2.0 * (xy + wz); r11 = 1.0 - 2.0 * (xx + zz); r12 = 2.0 * (yz - wx)
-        r20 = 2.0 * (xz - wy); r21 = 2.0 * (yz + wx); r22 = 1.0 - 2.0 * (xx + yy)
-        if aero:
-            th0, a1c, b1c, thtr, qeng, wn, we, wd, rho = u
-            an = vn - wn; ae = ve - we; ad = vd - wd
-            ua = r00 * an + r10 * ae + r20 * ad          # body air-relative velocity
-            va = r01 * an + r11 * ae + r21 * ad
-            wa = r02 * an + r12 * ae + r22 * ad
-            # ground effect (Cheeseman-Bennett) at the hub height above the ground
-            zh = h * r22 - d
-            if zh < ge_zmax:
-                zh = zh if zh > ge_zmin else ge_zmin
-                vk = kappa * (1.0 - (ge_R4 / zh) ** 2) * vi
-            else:
-                vk = kappa * vi
-            # main rotor thrust (tip loss) and dynamic inflow
-            omR = om * R
-            T = rho * kT * om * (kB3 * omR * th0 + kB2 * (wa - vk))
-            wv = wa - vi
-            uv2 = ua * ua + va * va
-            vm = sqrt(uv2 + wv * wv) + 1e-3
-            dvi = (T - 2.0 * rho * A * vm * vi) / (rho * ma)
-            # flybar and main-rotor flapping (Bell-Hiller), cyclic rotated by the head's phase
-            omg = om if om > om_floor else om_floor
-            tau = tau0_om / omg
-            taus = taus0_om / omg
-            omRg = omg * R
-            ac = cchi * a1c - schi * b1c
-            bc = schi * a1c + cchi * b1c
-            dc1 = -q + (ac - c1) / taus
-            dd1 = -p + (bc - d1) / taus
-            dadmu = kmu2 * (4.0 / 3.0 * th0 - vi / omRg)
-            da1 = -q + (dadmu * ua / omRg + k_bell * ac + k_hil * c1 - a1) / tau
-            db1 = -p + (-dadmu * va / omRg + k_bell * bc + k_hil * d1 - b1) / tau
-            kbe = kb * om * om * inv_om_nom2 + T * h
-            L = kbe * b1
-            M = kbe * a1
-            N = -qeng
-            X = -T * a1
-            Y = T * b1
-            Z = -T
-            # rotor torque and speed
-            mu2 = uv2 / (omRg * omRg)
-            qmr = rho * kQ0 * om * om * (1.0 + 4.65 * mu2) + T * (vk - wa) / omg
-            # tail rotor: thrust to -y at (-lt, 0, zt); axial (climb) speed along -y
-            omt = ngear * om
-            vc = -(va - lt * r - zt * p)
-            kk = rho * kTt * omt
-            xb = c23 * Rt * omt * thtr - vc
-            c2 = 2.0 * rho * At
-            if xb >= 0.0:
-                vit = (-kk + sqrt(kk * kk + 4.0 * c2 * kk * xb)) / (2.0 * c2)
-                ttr = c2 * vit * vit
-            else:
-                vit = (-kk + sqrt(kk * kk - 4.0 * c2 * kk * xb)) / (2.0 * c2)
-                ttr = -c2 * vit * vit
-            # the tail's profile and induced power, carried by the main shaft through the gear
-            qmr += (rho * kQt0 * omt * omt * omt + abs(ttr) * (vit if vit > 0.0 else -vit)) / omg
-            dom = (qeng - qmr - q_fric * tanh(om * 0.2)) / i_rot
-            Y -= ttr
-            N += lt * ttr
-            L += zt * ttr
-            # fuselage drag (in the rotor wake)
-            qd = rho * vm
-            X -= sx * qd * ua
-            Y -= sy * qd * va
-            Z -= sz * qd * wv
-        else:
-            X = Y = Z = L = M = N = 0.0
-            dvi = da1 = db1 = dom = dc1 = dd1 = 0.0
-        if anchors is not None:
-            for i in range(4):
-                cx, cy, cz = pts[i]
-                zc = d + r20 * cx + r21 * cy + r22 * cz
-                if zc <= 0.0:
-                    continue
-                # point velocity: v + R (w x c)
-                ox = q * cz - r * cy; oy = r * cx - p * cz; oz = p * cy - q * cx
-                pvn = vn + r00 * ox + r01 * oy + r02 * oz
-                pve = ve + r10 * ox + r11 * oy + r12 * oz
-                pvd = vd + r20 * ox + r21 * oy + r22 * oz
-                fn = kg * zc + cg * pvd
-                if fn <= 0.0:
-                    continue
-                anc = anchors[i]
-                pn = n + r00 * cx + r01 * cy + r02 * cz
-                pe = e + r10 * cx + r11 * cy + r12 * cz
-                if anc is None:
-                    ftn = -cgt * pvn; fte = -cgt * pve
-                else:
-                    ftn = -kgt * (pn - anc[0]) - cgt * pvn
-                    fte = -kgt * (pe - anc[1]) - cgt * pve
-                ft = sqrt(ftn * ftn + fte * fte)
-                lim = mu_g * fn
-                if ft > lim:
-                    ftn *= lim / ft; fte *= lim / ft
-                # NED force (ftn, fte, -fn) -> body
-                fx = r00 * ftn + r10 * fte - r20 * fn
-                fy = r01 * ftn + r11 * fte - r21 * fn
-                fz = r02 * ftn + r12 * fte - r22 * fn
-                X += fx; Y += fy; Z += fz
-                L += cy * fz - cz * fy
-                M += cz * fx - cx * fz
-                N += cx * fy - cy * fx
-        # translational, NED
-        dvn = (r00 * X + r01 * Y + r02 * Z) * inv_m
-        dve = (r10 * X + r11 * Y + r12 * Z) * inv_m
-        dvd = (r20 * X + r21 * Y + r22 * Z) * inv_m + g
-        # rotational, Euler's equations (principal axes)
-        dp = (L + (iyy - izz) * q * r) / ixx
-        dq = (M + (izz - ixx) * p * r) / iyy
-        dr = (N + (ixx - iyy) * p * q) / izz
-        # quaternion: dq/dt = 1/2 q (x) (w, 0), Hamilton, scalar last
-        dqx = 0.5 * (qw * p + qy * r - qz * q)
-        dqy = 0.5 * (qw * q + qz * p - qx * r)
-        dqz = 0.5 * (qw * r + qx * q - qy * p)
-        dqw = -0.5 * (qx * p + qy * q + qz * r)
-        return (vn, ve, vd, dvn, dve, dvd, dqx, dqy, dqz, dqw, dp, dq, dr, da1, db1, dvi, dom, dc1, dd1)
-
-    return f
+    chi = P.HEAD_PHASE_RAD
+    c = dict(
+        inv_m=1.0 / P.MASS_KG, ixx=P.IXX, iyy=P.IYY, izz=P.IZZ, g=G_M_S2 if P.GRAVITY else 0.0, R=R, A=A,
+        kT=P.MR_LIFT_SLOPE * P.MR_BLADES * P.MR_CHORD_M * R * R / 4.0,           # x rho x Omega
+        kQ0=A * R ** 3 * sigma * P.MR_CD0 / 8.0,                                 # x rho x Omega^2
+        kB3=2.0 / 3.0 * B ** 3, kB2=B * B, kappa=P.MR_KAPPA,
+        ge_R4=R / 4.0, ge_zmax=3.0 * R, ge_zmin=0.6 * R,
+        # the ground effect's square as a run-time exponent: the kernel then calls libm's pow as CPython's
+        # ``** 2`` does (LLVM would fold a literal 2 into x * x, which differs in the last bit now and then)
+        ge_exp=2.0,
+        cchi=math.cos(chi), schi=math.sin(chi), k_bell=1.0 - P.K_HILLER, k_hil=P.K_HILLER,
+        taus0_om=P.TAU_FLYBAR_S * P.MR_OMEGA_NOM, ma=8.0 / 3.0 * R ** 3, h=P.MR_H_M, kb=P.K_BETA,
+        inv_om_nom2=1.0 / P.MR_OMEGA_NOM ** 2, tau0_om=P.TAU_FLAP_S * P.MR_OMEGA_NOM,
+        om_floor=0.2 * P.MR_OMEGA_NOM, kmu2=2.0 * P.K_MU, Rt=Rt, At=At,
+        kTt=P.TR_LIFT_SLOPE * P.TR_BLADES * P.TR_CHORD_M * Rt * Rt / 4.0,
+        kQt0=At * Rt ** 3 * (P.TR_BLADES * P.TR_CHORD_M / (math.pi * Rt)) * P.MR_CD0 / 8.0,
+        ngear=P.TR_GEAR, lt=P.TR_L_M, zt=P.Z_TR_M,
+        sx=0.5 * P.FUS_SX_M2, sy=0.5 * P.FUS_SY_M2, sz=0.5 * P.FUS_SZ_M2, i_rot=P.MR_I_ROT,
+        q_fric=P.MR_FRICTION_NM, kg=P.GROUND_K_N_M, cg=P.GROUND_C_NS_M, kgt=P.GROUND_KT_N_M,
+        cgt=P.GROUND_CT_NS_M, mu_g=P.GROUND_MU, aero=1.0 if P.AERO else 0.0)
+    assert list(c) == _CONSTANTS
+    return Derivative(np.array([float(c[k]) for k in _CONSTANTS]),
+                      np.array([[float(x) for x in pt] for pt in P.SKID_POINTS]))
 
 
-def _make_rk4(n: int):
-    """Generate a classical RK4 step for an ``n``-float state with the arithmetic unrolled.
+class Derivative:
+    """``f(s, u, anchors)``: the compiled :func:`_derivative` with the parameters' constants bound.
 
-    List comprehensions over zip() cost about 2 us per stage combination for 17
-    states; unrolled expressions on locals cost a quarter of that.
+    ``anchors`` (the skids' bristle anchors, see :func:`contact_update`) go to the
+    kernel as a (4, 3) array of rows ``(in contact, n, e)``, filled in place.
     """
-    S = [f"s{i}" for i in range(n)]
-    K = [[f"k{j}_{i}" for i in range(n)] for j in range(4)]
-    lines = ["def rk4_step(f, s, u, anchors, h):",
-             "    hh = 0.5 * h",
-             "    h6 = h / 6.0",
-             f"    {', '.join(S)}, = s",
-             f"    {', '.join(K[0])}, = f(s, u, anchors)"]
-    for j, c in ((1, "hh"), (2, "hh"), (3, "h")):
-        arg = ", ".join(f"{S[i]} + {c} * {K[j - 1][i]}" for i in range(n))
-        lines.append(f"    {', '.join(K[j])}, = f(({arg}), u, anchors)")
-    outs = ", ".join(f"{S[i]} + h6 * ({K[0][i]} + 2.0 * ({K[1][i]} + {K[2][i]}) + {K[3][i]})"
-                     for i in range(n))
-    lines.append(f"    out = [{outs}]")
-    lines += ["    qx, qy, qz, qw = out[6], out[7], out[8], out[9]",
-              "    k = 1.0 / sqrt(qx * qx + qy * qy + qz * qz + qw * qw)",
-              "    out[6] = qx * k; out[7] = qy * k; out[8] = qz * k; out[9] = qw * k",
-              "    return out"]
-    ns = {"sqrt": math.sqrt}
-    exec("\n".join(lines), ns)  # noqa: S102 - generated from the fixed template above
-    fn = ns["rk4_step"]
-    fn.__doc__ = ("One classical Runge-Kutta step of length ``h`` with the inputs ``u`` and "
-                  "ground ``anchors`` held; the quaternion (states 6-9) is renormalised.")
-    return fn
+
+    def __init__(self, c: np.ndarray, pts: np.ndarray):
+        self.c, self.pts = c, pts
+        self.anc = np.zeros((4, 3))
+        self.ds = np.zeros(N_STATE)
+
+    def anchor_array(self, anchors) -> np.ndarray:
+        a = self.anc
+        for i in range(4):
+            x = anchors[i]
+            if x is None:
+                a[i, 0] = 0.0
+            else:
+                a[i, 0] = 1.0
+                a[i, 1] = x[0]
+                a[i, 2] = x[1]
+        return a
+
+    def __call__(self, s, u, anchors) -> tuple:
+        ground = anchors is not None
+        anc = self.anchor_array(anchors) if ground else self.anc
+        _derivative(np.array(s, dtype=float), tuple(float(x) for x in u), ground, anc, self.c, self.pts, self.ds)
+        return tuple(self.ds.tolist())
 
 
-rk4_step = _make_rk4(N_STATE)
+@njit(cache=True)
+def _derivative(s, u, ground, anc, c, pts, ds):
+    """Write ds/dt of the state ``s`` (array of 19) with inputs ``u`` into ``ds`` (the module docstring's equations).
+
+    ``ground`` False: the skids are not evaluated (far from the ground).  ``anc`` rows are
+    ``(in contact, n, e)`` bristle anchors; ``c`` the constants named in ``_CONSTANTS``; ``pts``
+    the skid points (body, m).  Compiled (numba, no fastmath: IEEE arithmetic in the written
+    order, so the same bits as this function run by CPython).
+    """
+    (inv_m, ixx, iyy, izz, g, R, A, kT, kQ0, kB3, kB2, kappa, ge_R4, ge_zmax, ge_zmin, ge_exp, cchi, schi, k_bell,
+     k_hil, taus0_om, ma, h, kb, inv_om_nom2, tau0_om, om_floor, kmu2, Rt, At, kTt, kQt0, ngear, lt, zt, sx, sy, sz,
+     i_rot, q_fric, kg, cg, kgt, cgt, mu_g, aero) = c
+    c23 = 2.0 / 3.0
+    n, e, d, vn, ve, vd, qx, qy, qz, qw, p, q, r, a1, b1, vi, om, c1, d1 = s
+    # T_IB^T = body -> NED rotation
+    xx, yy, zz = qx * qx, qy * qy, qz * qz
+    xy, xz, yz = qx * qy, qx * qz, qy * qz
+    wx, wy, wz = qw * qx, qw * qy, qw * qz
+    r00 = 1.0 - 2.0 * (yy + zz); r01 = 2.0 * (xy - wz); r02 = 2.0 * (xz + wy)
+    r10 = 2.0 * (xy + wz); r11 = 1.0 - 2.0 * (xx + zz); r12 = 2.0 * (yz - wx)
+    r20 = 2.0 * (xz - wy); r21 = 2.0 * (yz + wx); r22 = 1.0 - 2.0 * (xx + yy)
+    if aero != 0.0:
+        th0, a1c, b1c, thtr, qeng, wn, we, wd, rho = u
+        an = vn - wn; ae = ve - we; ad = vd - wd
+        ua = r00 * an + r10 * ae + r20 * ad          # body air-relative velocity
+        va = r01 * an + r11 * ae + r21 * ad
+        wa = r02 * an + r12 * ae + r22 * ad
+        # ground effect (Cheeseman-Bennett) at the hub height above the ground
+        zh = h * r22 - d
+        if zh < ge_zmax:
+            zh = zh if zh > ge_zmin else ge_zmin
+            vk = kappa * (1.0 - (ge_R4 / zh) ** ge_exp) * vi
+        else:
+            vk = kappa * vi
+        # main rotor thrust (tip loss) and dynamic inflow
+        omR = om * R
+        T = rho * kT * om * (kB3 * omR * th0 + kB2 * (wa - vk))
+        wv = wa - vi
+        uv2 = ua * ua + va * va
+        vm = math.sqrt(uv2 + wv * wv) + 1e-3
+        dvi = (T - 2.0 * rho * A * vm * vi) / (rho * ma)
+        # flybar and main-rotor flapping (Bell-Hiller), cyclic rotated by the head's phase
+        omg = om if om > om_floor else om_floor
+        tau = tau0_om / omg
+        taus = taus0_om / omg
+        omRg = omg * R
+        ac = cchi * a1c - schi * b1c
+        bc = schi * a1c + cchi * b1c
+        dc1 = -q + (ac - c1) / taus
+        dd1 = -p + (bc - d1) / taus
+        dadmu = kmu2 * (4.0 / 3.0 * th0 - vi / omRg)
+        da1 = -q + (dadmu * ua / omRg + k_bell * ac + k_hil * c1 - a1) / tau
+        db1 = -p + (-dadmu * va / omRg + k_bell * bc + k_hil * d1 - b1) / tau
+        kbe = kb * om * om * inv_om_nom2 + T * h
+        L = kbe * b1
+        M = kbe * a1
+        N = -qeng
+        X = -T * a1
+        Y = T * b1
+        Z = -T
+        # rotor torque and speed
+        mu2 = uv2 / (omRg * omRg)
+        qmr = rho * kQ0 * om * om * (1.0 + 4.65 * mu2) + T * (vk - wa) / omg
+        # tail rotor: thrust to -y at (-lt, 0, zt); axial (climb) speed along -y
+        omt = ngear * om
+        vc = -(va - lt * r - zt * p)
+        kk = rho * kTt * omt
+        xb = c23 * Rt * omt * thtr - vc
+        c2 = 2.0 * rho * At
+        if xb >= 0.0:
+            vit = (-kk + math.sqrt(kk * kk + 4.0 * c2 * kk * xb)) / (2.0 * c2)
+            ttr = c2 * vit * vit
+        else:
+            vit = (-kk + math.sqrt(kk * kk - 4.0 * c2 * kk * xb)) / (2.0 * c2)
+            ttr = -c2 * vit * vit
+        # the tail's profile and induced power, carried by the main shaft through the gear
+        qmr += (rho * kQt0 * omt * omt * omt + abs(ttr) * (vit if vit > 0.0 else -vit)) / omg
+        dom = (qeng - qmr - q_fric * math.tanh(om * 0.2)) / i_rot
+        Y -= ttr
+        N += lt * ttr
+        L += zt * ttr
+        # fuselage drag (in the rotor wake)
+        qd = rho * vm
+        X -= sx * qd * ua
+        Y -= sy * qd * va
+        Z -= sz * qd * wv
+    else:
+        X = Y = Z = L = M = N = 0.0
+        dvi = da1 = db1 = dom = dc1 = dd1 = 0.0
+    if ground:
+        for i in range(4):
+            cx, cy, cz = pts[i, 0], pts[i, 1], pts[i, 2]
+            zc = d + r20 * cx + r21 * cy + r22 * cz
+            if zc <= 0.0:
+                continue
+            # point velocity: v + R (w x c)
+            ox = q * cz - r * cy; oy = r * cx - p * cz; oz = p * cy - q * cx
+            pvn = vn + r00 * ox + r01 * oy + r02 * oz
+            pve = ve + r10 * ox + r11 * oy + r12 * oz
+            pvd = vd + r20 * ox + r21 * oy + r22 * oz
+            fn = kg * zc + cg * pvd
+            if fn <= 0.0:
+                continue
+            pn = n + r00 * cx + r01 * cy + r02 * cz
+            pe = e + r10 * cx + r11 * cy + r12 * cz
+            if anc[i, 0] == 0.0:
+                ftn = -cgt * pvn; fte = -cgt * pve
+            else:
+                ftn = -kgt * (pn - anc[i, 1]) - cgt * pvn
+                fte = -kgt * (pe - anc[i, 2]) - cgt * pve
+            ft = math.sqrt(ftn * ftn + fte * fte)
+            lim = mu_g * fn
+            if ft > lim:
+                ftn *= lim / ft; fte *= lim / ft
+            # NED force (ftn, fte, -fn) -> body
+            fx = r00 * ftn + r10 * fte - r20 * fn
+            fy = r01 * ftn + r11 * fte - r21 * fn
+            fz = r02 * ftn + r12 * fte - r22 * fn
+            X += fx; Y += fy; Z += fz
+            L += cy * fz - cz * fy
+            M += cz * fx - cx * fz
+            N += cx * fy - cy * fx
+    # translational, NED
+    ds[0] = vn; ds[1] = ve; ds[2] = vd
+    ds[3] = (r00 * X + r01 * Y + r02 * Z) * inv_m
+    ds[4] = (r10 * X + r11 * Y + r12 * Z) * inv_m
+    ds[5] = (r20 * X + r21 * Y + r22 * Z) * inv_m + g
+    # quaternion: dq/dt = 1/2 q (x) (w, 0), Hamilton, scalar last
+    ds[6] = 0.5 * (qw * p + qy * r - qz * q)
+    ds[7] = 0.5 * (qw * q + qz * p - qx * r)
+    ds[8] = 0.5 * (qw * r + qx * q - qy * p)
+    ds[9] = -0.5 * (qx * p + qy * q + qz * r)
+    # rotational, Euler's equations (principal axes)
+    ds[10] = (L + (iyy - izz) * q * r) / ixx
+    ds[11] = (M + (izz - ixx) * p * r) / iyy
+    ds[12] = (N + (ixx - iyy) * p * q) / izz
+    ds[13] = da1; ds[14] = db1; ds[15] = dvi; ds[16] = dom; ds[17] = dc1; ds[18] = dd1
+
+
+@njit(cache=True)
+def _rk4(s, u, ground, anc, c, pts, h):
+    """One classical Runge-Kutta step (array in, new array out); the quaternion (states 6-9) renormalised."""
+    hh = 0.5 * h
+    h6 = h / 6.0
+    k0 = np.empty(N_STATE); k1 = np.empty(N_STATE); k2 = np.empty(N_STATE); k3 = np.empty(N_STATE)
+    x = np.empty(N_STATE)
+    _derivative(s, u, ground, anc, c, pts, k0)
+    for i in range(N_STATE):
+        x[i] = s[i] + hh * k0[i]
+    _derivative(x, u, ground, anc, c, pts, k1)
+    for i in range(N_STATE):
+        x[i] = s[i] + hh * k1[i]
+    _derivative(x, u, ground, anc, c, pts, k2)
+    for i in range(N_STATE):
+        x[i] = s[i] + h * k2[i]
+    _derivative(x, u, ground, anc, c, pts, k3)
+    for i in range(N_STATE):
+        x[i] = s[i] + h6 * (k0[i] + 2.0 * (k1[i] + k2[i]) + k3[i])
+    k = 1.0 / math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
+    x[6] *= k; x[7] *= k; x[8] *= k; x[9] *= k
+    return x
+
+
+def rk4_step(f: Derivative, s, u, anchors, h: float) -> list:
+    """One classical Runge-Kutta step of length ``h`` with the inputs ``u`` and ground ``anchors`` held.
+
+    ``s`` (19 floats) in, a new list out; the quaternion (states 6-9) is renormalised.
+    """
+    ground = anchors is not None
+    anc = f.anchor_array(anchors) if ground else f.anc
+    return _rk4(np.array(s, dtype=np.float64), u, ground, anc, f.c, f.pts, h).tolist()
 
 
 def contact_update(s, anchors, P: HeliParams):
