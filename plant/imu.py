@@ -14,7 +14,7 @@ filter state ``x`` one matrix gives both the block mean and the next state::
 
     [mean; x'] = W @ [x; U]          (W is (1 + n) x (n + N), built once)
 
-which makes the whole 1 kHz chain about fifteen small numpy operations per HIL sample.
+which makes the whole 1 kHz chain one small compiled kernel (:func:`_block`, numba) per HIL sample.
 
 Vibration (amplitudes at nominal rotor speed, scaled with (Omega/Omega_nom)^2):
 main-rotor 1/rev (x, y: imbalance), 2/rev (z, and a little x, y: the two-blade
@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from plant.params import SensorProfile
 
@@ -126,7 +127,6 @@ class InertialSensors:
         period = 2.0 * math.pi * n                                  # K(theta) repeats (f_j = (j + 1) / n)
         theta = np.linspace(0.0, period, _GRID + 1)
         K = Wu @ np.exp(1j * np.outer(frac, theta))                 # (rows, grid + 1)
-        self.K = K.tolist()                                         # complex, per row
         self.inv_dth = _GRID / period
         self.harm = (1.0, 2.0, float(tr_gear))
         gs = self.g_sens = prof.gyro_g_sens_rad_s_per_m_s2
@@ -143,7 +143,7 @@ class InertialSensors:
         self.sig = np.array([prof.accel_nd_m_s2_rthz * root] * 3 + [prof.gyro_nd_rad_s_rthz * root] * 3)
         self.white = bool(np.any(self.sig))
         self._wu = Wu
-        self._nz: list = []
+        self._nz = np.zeros((0, rows, 6))      # a block of sub-sample noise through W, one (rows, 6) per sample
         self._nzi = 0
         sgn = rng.standard_normal(6)
         self.accel_bias = tuple(float(x) * prof.accel_bias_m_s2 for x in sgn[:3])
@@ -151,29 +151,26 @@ class InertialSensors:
         self.rw_kick = prof.gyro_bias_rw_rad_s_rts * math.sqrt(dt)
         self._rw: list = []
         self._rwi = 0
-        # the block filter, unrolled in floats: one function with and one without the vibration lines
-        self._amp = amp.tolist()
-        self._core = _make_core(self.M1.tolist(), ns, self._amp, self.harm, self.K, self.inv_dth, True, self.white)
-        self._core_still = _make_core(self.M1.tolist(), ns, self._amp, self.harm, self.K, self.inv_dth, False,
-                                      self.white)
-        self.x = [0.0] * (6 * ns)            # filter state, row by row (6 channels each)
+        self._amp = amp
+        self._K = K
+        self._harm = np.array(self.harm)
+        self.x = np.zeros((ns, 6))           # filter state, row by row (6 channels each)
+        self._out = np.zeros((rows, 6))
+        self._lines = np.zeros((rows, 6))    # the kernel's scratch: each line's response Re, Im per row
         self.prev: tuple | None = None       # the previous sample's truth (g-sensitivity folded)
         self.psi_prev = 0.0
 
-    def _noise(self) -> list:
-        """The next sample's sub-sample noise through W: ``rows`` rows of 6, flat.
-
-        Blocks are flat lists (one object for the garbage collector; see plant.sensors.NoiseBlock).
-        """
-        i, m = self._nzi, 6 * self.rows
+    def _noise(self) -> int:
+        """Index of the next sample's sub-sample noise through W in the block ``_nz`` (drawn ``_ROWS`` at a time)."""
+        i = self._nzi
         if i >= len(self._nz):
             z = self.rng.standard_normal((_ROWS, self.n, 6))
             z *= self.sig
             z[:, :, 3:] += self.g_sens * z[:, :, :3]
-            self._nz = np.matmul(self._wu, z).ravel().tolist()       # (rows, n) @ (n, 6) per sample
+            self._nz = np.matmul(self._wu, z)       # (rows, n) @ (n, 6) per sample
             i = 0
-        self._nzi = i + m
-        return self._nz[i:i + m]
+        self._nzi = i + 1
+        return i
 
     def sample(self, f_b, w_b, psi: float, om_ratio: float):
         """(accel m/s^2, gyro rad/s) at the HIL rate; ``psi`` the rotor azimuth at the sample time."""
@@ -181,15 +178,16 @@ class InertialSensors:
         fx, fy, fz = f_b
         cur = (fx, fy, fz, w_b[0] + gs * fx, w_b[1] + gs * fy, w_b[2] + gs * fz)   # truth, g-sensitivity folded
         prev = self.prev or cur
-        nz = self._noise() if self.white else None
-        if self.vib and om_ratio > 0.0:
-            p0 = self.psi_prev
-            dpsi = psi - p0
-            if dpsi < 0.0:
-                dpsi += 4.0 * math.pi                                       # psi is kept modulo 4 pi
-            a, self.x = self._core(self.x, prev, cur, nz, dpsi, p0, om_ratio * om_ratio)
-        else:
-            a, self.x = self._core_still(self.x, prev, cur, nz)
+        i_nz = self._noise() if self.white else -1
+        vib = self.vib and om_ratio > 0.0
+        p0 = self.psi_prev
+        dpsi = psi - p0
+        if dpsi < 0.0:
+            dpsi += 4.0 * math.pi                                           # psi is kept modulo 4 pi
+        out = self._out
+        _block(self.x, prev, cur, self._nz, i_nz, vib, dpsi, p0, om_ratio * om_ratio, self.M1, self._amp,
+               self._harm, self._K, self.inv_dth, self._lines, out)
+        a = out[0].tolist()
         self.prev = cur
         self.psi_prev = psi
         gb = self.gyro_bias
@@ -206,53 +204,49 @@ class InertialSensors:
         return ((a[0] + ab[0], a[1] + ab[1], a[2] + ab[2]), (a[3] + gb[0], a[4] + gb[1], a[5] + gb[2]))
 
 
-def _make_core(M, ns: int, amp, harm, K, inv_dth: float, vib: bool, white: bool):
-    """Generate ``core(x, prev, cur, nz[, dpsi, psi0, s2]) -> (mean 6-tuple, next filter state)``.
+@njit(cache=True)
+def _block(x, prev, cur, nz, i_nz, vib, dpsi, p0, s2, M, amp, harm, K, inv_dth, lines, out):
+    """One HIL sample of the block filter: ``out`` = [mean; x'], and ``x`` becomes x'.
 
-    It is the block filter ``[mean; x'] = M1 @ [x; previous; current] + Re P @ A_cos + Im P @ A_sin
-    + noise`` of :class:`InertialSensors` written out in floats (numpy costs about 1 us a call on
-    arrays this small): ``M`` (the rows of M1) and the amplitudes ``amp`` are literals, the zero
-    amplitudes are left out, and each line's response ``P`` is interpolated in the table ``K``
-    (rows of complex) at ``h dpsi`` and turned to the line's phase ``h psi0``, as the docstring of
-    :class:`InertialSensors` says.  ``vib`` False: the rotor is stopped, no lines.
+    ``[mean; x'] = M1 @ [x; previous; current] + Re P @ A_cos + Im P @ A_sin + noise`` of
+    :class:`InertialSensors`, per channel in floats: ``M`` is M1, ``amp`` the line amplitudes
+    (rows cos 1/rev, 2/rev, tail, then sin), each line's response ``P`` interpolated in the
+    table ``K`` at ``h dpsi`` and turned to the line's phase ``h psi0`` (scaled by ``s2`` =
+    (Omega/Omega_nom)^2); ``nz[i_nz]`` the sample's noise through W (``i_nz`` < 0: none).
+    ``vib`` False: the rotor is stopped, no lines.  Zero amplitudes are left out of the sums,
+    which run in a fixed order (numba, no fastmath): the same run gives the same bits.
     """
-    rows = 1 + ns
-    ch = range(6)
-    lines = [f"def core(x, prev, cur, nz{', dpsi, p0, s2' if vib else ''}):"]
-    if ns:
-        lines.append("    " + ", ".join(f"x{j}_{c}" for j in range(ns) for c in ch) + ", = x")
-    lines.append("    " + ", ".join(f"pv{c}" for c in ch) + ", = prev")
-    lines.append("    " + ", ".join(f"cu{c}" for c in ch) + ", = cur")
-    ns_env = {"cos": math.cos, "sin": math.sin, "G": _GRID, "inv": inv_dth}
+    rows, ns = M.shape[0], x.shape[0]
     if vib:
-        for r in range(rows):
-            ns_env[f"K{r}"] = K[r]
-        for hi, h in enumerate(harm):
-            lines += [f"    th = ({h!r} * dpsi * inv) % G",
-                      "    i = int(th)",
-                      "    t = th - i",
-                      f"    e = complex(cos({h!r} * p0) * s2, sin({h!r} * p0) * s2)"]
+        for hi in range(3):
+            hh = harm[hi]
+            th = (hh * dpsi * inv_dth) % _GRID
+            i = int(th)
+            t = th - i
+            e = complex(math.cos(hh * p0) * s2, math.sin(hh * p0) * s2)
             for r in range(rows):
-                lines += [f"    a = K{r}[i]",
-                          f"    z = (a + t * (K{r}[i + 1] - a)) * e",
-                          f"    cr{r}_{hi} = z.real",
-                          f"    ci{r}_{hi} = z.imag"]
-    outs = []
+                a = K[r, i]
+                z = (a + t * (K[r, i + 1] - a)) * e
+                lines[r, hi] = z.real
+                lines[r, 3 + hi] = z.imag
     for r in range(rows):
-        m = M[r]
-        for c in ch:
-            terms = [f"{m[j]!r} * x{j}_{c}" for j in range(ns)]
-            terms += [f"{m[ns]!r} * pv{c}", f"{m[ns + 1]!r} * cu{c}"]
+        for c in range(6):
+            o = M[r, ns] * prev[c] if ns == 0 else M[r, 0] * x[0, c]
+            for j in range(1, ns):
+                o += M[r, j] * x[j, c]
+            if ns:
+                o += M[r, ns] * prev[c]
+            o += M[r, ns + 1] * cur[c]
             if vib:
-                terms += [f"cr{r}_{hi} * {amp[hi][c]!r}" for hi in range(3) if amp[hi][c] != 0.0]
-                terms += [f"ci{r}_{hi} * {amp[3 + hi][c]!r}" for hi in range(3) if amp[3 + hi][c] != 0.0]
-            if white:
-                terms.append(f"nz[{6 * r + c}]")
-            lines.append(f"    o{r}_{c} = " + " + ".join(terms))
-            outs.append(f"o{r}_{c}")
-    lines.append(f"    return ({', '.join(outs[:6])},), [{', '.join(outs[6:])}]")
-    exec("\n".join(lines), ns_env)  # noqa: S102 - generated from the fixed template above
-    return ns_env.pop("core")        # (not left in its own globals: no reference cycle)
+                for k in range(6):
+                    if amp[k, c] != 0.0:
+                        o += lines[r, k] * amp[k, c]
+            if i_nz >= 0:
+                o += nz[i_nz, r, c]
+            out[r, c] = o
+    for j in range(ns):
+        for c in range(6):
+            x[j, c] = out[1 + j, c]
 
 
 def alias_hz(f_hz: float, fs_hz: float) -> float:
