@@ -322,11 +322,12 @@ def _derivative(s, u, ground, anc, c, pts, ds):
 
 @njit(cache=True)
 def _rk4(s, u, ground, anc, c, pts, h):
-    """One classical Runge-Kutta step (array in, new array out); the quaternion (states 6-9) renormalised."""
+    """One classical Runge-Kutta step (tuple of 19 in, new array out); the quaternion (states 6-9) renormalised."""
     hh = 0.5 * h
     h6 = h / 6.0
     k0 = np.empty(N_STATE); k1 = np.empty(N_STATE); k2 = np.empty(N_STATE); k3 = np.empty(N_STATE)
     x = np.empty(N_STATE)
+    s = np.array(s)             # a tuple in (the cheapest to hand over from CPython)
     _derivative(s, u, ground, anc, c, pts, k0)
     for i in range(N_STATE):
         x[i] = s[i] + hh * k0[i]
@@ -347,11 +348,11 @@ def _rk4(s, u, ground, anc, c, pts, h):
 def rk4_step(f: Derivative, s, u, anchors, h: float) -> list:
     """One classical Runge-Kutta step of length ``h`` with the inputs ``u`` and ground ``anchors`` held.
 
-    ``s`` (19 floats) in, a new list out; the quaternion (states 6-9) is renormalised.
+    ``s`` (19 Python floats) in, a new list out; the quaternion (states 6-9) is renormalised.
     """
     ground = anchors is not None
     anc = f.anchor_array(anchors) if ground else f.anc
-    return _rk4(np.array(s, dtype=np.float64), u, ground, anc, f.c, f.pts, h).tolist()
+    return _rk4(tuple(s), u, ground, anc, f.c, f.pts, h).tolist()
 
 
 def contact_update(s, anchors, P: HeliParams):
