@@ -153,10 +153,7 @@ class InertialSensors:
         self._rwi = 0
         self._amp = amp
         self._K = K
-        self._harm = np.array(self.harm)
         self.x = np.zeros((ns, 6))           # filter state, row by row (6 channels each)
-        self._out = np.zeros((rows, 6))
-        self._lines = np.zeros((rows, 6))    # the kernel's scratch: each line's response Re, Im per row
         self.prev: tuple | None = None       # the previous sample's truth (g-sensitivity folded)
         self.psi_prev = 0.0
 
@@ -184,10 +181,8 @@ class InertialSensors:
         dpsi = psi - p0
         if dpsi < 0.0:
             dpsi += 4.0 * math.pi                                           # psi is kept modulo 4 pi
-        out = self._out
-        _block(self.x, prev, cur, self._nz, i_nz, vib, dpsi, p0, om_ratio * om_ratio, self.M1, self._amp,
-               self._harm, self._K, self.inv_dth, self._lines, out)
-        a = out[0].tolist()
+        a = _block(self.x, prev, cur, self._nz, i_nz, vib, dpsi, p0, om_ratio * om_ratio, self.M1, self._amp,
+                   self.harm, self._K, self.inv_dth)
         self.prev = cur
         self.psi_prev = psi
         gb = self.gyro_bias
@@ -205,8 +200,8 @@ class InertialSensors:
 
 
 @njit(cache=True)
-def _block(x, prev, cur, nz, i_nz, vib, dpsi, p0, s2, M, amp, harm, K, inv_dth, lines, out):
-    """One HIL sample of the block filter: ``out`` = [mean; x'], and ``x`` becomes x'.
+def _block(x, prev, cur, nz, i_nz, vib, dpsi, p0, s2, M, amp, harm, K, inv_dth):
+    """One HIL sample of the block filter ``[mean; x']``: returns the mean (6-tuple), ``x`` becomes x'.
 
     ``[mean; x'] = M1 @ [x; previous; current] + Re P @ A_cos + Im P @ A_sin + noise`` of
     :class:`InertialSensors`, per channel in floats: ``M`` is M1, ``amp`` the line amplitudes
@@ -217,6 +212,8 @@ def _block(x, prev, cur, nz, i_nz, vib, dpsi, p0, s2, M, amp, harm, K, inv_dth, 
     which run in a fixed order (numba, no fastmath): the same run gives the same bits.
     """
     rows, ns = M.shape[0], x.shape[0]
+    lines = np.empty((rows, 6))          # each line's response, Re then Im, per row
+    out = np.empty((rows, 6))
     if vib:
         for hi in range(3):
             hh = harm[hi]
@@ -247,6 +244,7 @@ def _block(x, prev, cur, nz, i_nz, vib, dpsi, p0, s2, M, amp, harm, K, inv_dth, 
     for j in range(ns):
         for c in range(6):
             x[j, c] = out[1 + j, c]
+    return out[0, 0], out[0, 1], out[0, 2], out[0, 3], out[0, 4], out[0, 5]
 
 
 def alias_hz(f_hz: float, fs_hz: float) -> float:

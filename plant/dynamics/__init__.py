@@ -153,41 +153,43 @@ def make_derivative(P: HeliParams) -> "Derivative":
 class Derivative:
     """``f(s, u, anchors)``: the compiled :func:`_derivative` with the parameters' constants bound.
 
-    ``anchors`` (the skids' bristle anchors, see :func:`contact_update`) go to the
-    kernel as a (4, 3) array of rows ``(in contact, n, e)``, filled in place.
+    The skids go to the kernel as one (4, 6) array, a row per point: its body position
+    (m) and its bristle anchor (see :func:`contact_update`) as ``(in contact, n, e)``,
+    the anchors filled in place.
     """
 
     def __init__(self, c: np.ndarray, pts: np.ndarray):
-        self.c, self.pts = c, pts
-        self.anc = np.zeros((4, 3))
+        self.c = c
+        self.skids = np.zeros((4, 6))
+        self.skids[:, :3] = pts
         self.ds = np.zeros(N_STATE)
 
-    def anchor_array(self, anchors) -> np.ndarray:
-        a = self.anc
-        for i in range(4):
-            x = anchors[i]
-            if x is None:
-                a[i, 0] = 0.0
-            else:
-                a[i, 0] = 1.0
-                a[i, 1] = x[0]
-                a[i, 2] = x[1]
+    def skid_array(self, anchors) -> np.ndarray:
+        a = self.skids
+        if anchors is not None:
+            for i in range(4):
+                x = anchors[i]
+                if x is None:
+                    a[i, 3] = 0.0
+                else:
+                    a[i, 3] = 1.0
+                    a[i, 4] = x[0]
+                    a[i, 5] = x[1]
         return a
 
     def __call__(self, s, u, anchors) -> tuple:
-        ground = anchors is not None
-        anc = self.anchor_array(anchors) if ground else self.anc
-        _derivative(np.array(s, dtype=float), tuple(float(x) for x in u), ground, anc, self.c, self.pts, self.ds)
+        _derivative(np.array(s, dtype=float), tuple(float(x) for x in u), anchors is not None,
+                    self.skid_array(anchors), self.c, self.ds)
         return tuple(self.ds.tolist())
 
 
 @njit(cache=True)
-def _derivative(s, u, ground, anc, c, pts, ds):
+def _derivative(s, u, ground, skids, c, ds):
     """Write ds/dt of the state ``s`` (array of 19) with inputs ``u`` into ``ds`` (the module docstring's equations).
 
-    ``ground`` False: the skids are not evaluated (far from the ground).  ``anc`` rows are
-    ``(in contact, n, e)`` bristle anchors; ``c`` the constants named in ``_CONSTANTS``; ``pts``
-    the skid points (body, m).  Compiled (numba, no fastmath: IEEE arithmetic in the written
+    ``ground`` False: the skids are not evaluated (far from the ground).  ``skids`` rows are
+    ``(x, y, z, in contact, anchor n, anchor e)`` (see :class:`Derivative`); ``c`` the constants
+    named in ``_CONSTANTS``.  Compiled (numba, no fastmath: IEEE arithmetic in the written
     order, so the same bits as this function run by CPython).
     """
     (inv_m, ixx, iyy, izz, g, R, A, kT, kQ0, kB3, kB2, kappa, ge_R4, ge_zmax, ge_zmin, ge_exp, cchi, schi, k_bell,
@@ -272,7 +274,7 @@ def _derivative(s, u, ground, anc, c, pts, ds):
         dvi = da1 = db1 = dom = dc1 = dd1 = 0.0
     if ground:
         for i in range(4):
-            cx, cy, cz = pts[i, 0], pts[i, 1], pts[i, 2]
+            cx, cy, cz = skids[i, 0], skids[i, 1], skids[i, 2]
             zc = d + r20 * cx + r21 * cy + r22 * cz
             if zc <= 0.0:
                 continue
@@ -286,11 +288,11 @@ def _derivative(s, u, ground, anc, c, pts, ds):
                 continue
             pn = n + r00 * cx + r01 * cy + r02 * cz
             pe = e + r10 * cx + r11 * cy + r12 * cz
-            if anc[i, 0] == 0.0:
+            if skids[i, 3] == 0.0:
                 ftn = -cgt * pvn; fte = -cgt * pve
             else:
-                ftn = -kgt * (pn - anc[i, 1]) - cgt * pvn
-                fte = -kgt * (pe - anc[i, 2]) - cgt * pve
+                ftn = -kgt * (pn - skids[i, 4]) - cgt * pvn
+                fte = -kgt * (pe - skids[i, 5]) - cgt * pve
             ft = math.sqrt(ftn * ftn + fte * fte)
             lim = mu_g * fn
             if ft > lim:
@@ -321,23 +323,23 @@ def _derivative(s, u, ground, anc, c, pts, ds):
 
 
 @njit(cache=True)
-def _rk4(s, u, ground, anc, c, pts, h):
+def _rk4(s, u, ground, skids, c, h):
     """One classical Runge-Kutta step (tuple of 19 in, new array out); the quaternion (states 6-9) renormalised."""
     hh = 0.5 * h
     h6 = h / 6.0
     k0 = np.empty(N_STATE); k1 = np.empty(N_STATE); k2 = np.empty(N_STATE); k3 = np.empty(N_STATE)
     x = np.empty(N_STATE)
     s = np.array(s)             # a tuple in (the cheapest to hand over from CPython)
-    _derivative(s, u, ground, anc, c, pts, k0)
+    _derivative(s, u, ground, skids, c, k0)
     for i in range(N_STATE):
         x[i] = s[i] + hh * k0[i]
-    _derivative(x, u, ground, anc, c, pts, k1)
+    _derivative(x, u, ground, skids, c, k1)
     for i in range(N_STATE):
         x[i] = s[i] + hh * k1[i]
-    _derivative(x, u, ground, anc, c, pts, k2)
+    _derivative(x, u, ground, skids, c, k2)
     for i in range(N_STATE):
         x[i] = s[i] + h * k2[i]
-    _derivative(x, u, ground, anc, c, pts, k3)
+    _derivative(x, u, ground, skids, c, k3)
     for i in range(N_STATE):
         x[i] = s[i] + h6 * (k0[i] + 2.0 * (k1[i] + k2[i]) + k3[i])
     k = 1.0 / math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
@@ -350,9 +352,7 @@ def rk4_step(f: Derivative, s, u, anchors, h: float) -> list:
 
     ``s`` (19 Python floats) in, a new list out; the quaternion (states 6-9) is renormalised.
     """
-    ground = anchors is not None
-    anc = f.anchor_array(anchors) if ground else f.anc
-    return _rk4(tuple(s), u, ground, anc, f.c, f.pts, h).tolist()
+    return _rk4(tuple(s), u, anchors is not None, f.skid_array(anchors), f.c, h).tolist()
 
 
 def contact_update(s, anchors, P: HeliParams):
