@@ -147,15 +147,26 @@ class InertialSensors:
         self._nzi = 0
         sgn = rng.standard_normal(6)
         self.accel_bias = tuple(float(x) * prof.accel_bias_m_s2 for x in sgn[:3])
-        self.gyro_bias = [float(x) * prof.gyro_bias_rad_s for x in sgn[3:]]
         self.rw_kick = prof.gyro_bias_rw_rad_s_rts * math.sqrt(dt)
-        self._rw: list = []
+        self._rw = np.zeros((0, 3))          # a block of the gyro bias's random-walk steps
         self._rwi = 0
         self._amp = amp
         self._K = K
-        self.x = np.zeros((ns, 6))           # filter state, row by row (6 channels each)
-        self.prev: tuple | None = None       # the previous sample's truth (g-sensitivity folded)
+        # the kernel's state, one array: rows 0..ns-1 the filter state (6 channels each), row ns the
+        # previous sample's truth (g-sensitivity folded), row ns + 1 the biases (accel x y z, gyro x y z)
+        self.state = np.zeros((ns + 2, 6))
+        self.state[ns + 1, :3] = self.accel_bias
+        self.state[ns + 1, 3:] = [float(x) * prof.gyro_bias_rad_s for x in sgn[3:]]
+        self._first = True                   # no previous sample yet: the first one stands in for it
         self.psi_prev = 0.0
+        # load the kernel from numba's cache (or compile it) now, on a scratch state, not in the first step
+        _block(self.state.copy(), True, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), gs, self._nz, -1, self._rw, -1, False,
+               0.0, 0.0, 1.0, self.M1, amp, self.harm, K, self.inv_dth)
+
+    @property
+    def gyro_bias(self) -> tuple:
+        """The gyro bias now (it walks), rad/s."""
+        return tuple(self.state[self.ns + 1, 3:].tolist())
 
     def _noise(self) -> int:
         """Index of the next sample's sub-sample noise through W in the block ``_nz`` (drawn ``_ROWS`` at a time)."""
@@ -169,49 +180,55 @@ class InertialSensors:
         self._nzi = i + 1
         return i
 
+    def _walk(self) -> int:
+        """Index of the gyro bias's next random-walk step in the block ``_rw`` (drawn ``_ROWS`` at a time)."""
+        i = self._rwi
+        if i >= len(self._rw):
+            self._rw = self.rng.standard_normal((_ROWS, 3)) * self.rw_kick
+            i = 0
+        self._rwi = i + 1
+        return i
+
     def sample(self, f_b, w_b, psi: float, om_ratio: float):
         """(accel m/s^2, gyro rad/s) at the HIL rate; ``psi`` the rotor azimuth at the sample time."""
-        gs = self.g_sens
-        fx, fy, fz = f_b
-        cur = (fx, fy, fz, w_b[0] + gs * fx, w_b[1] + gs * fy, w_b[2] + gs * fz)   # truth, g-sensitivity folded
-        prev = self.prev or cur
         i_nz = self._noise() if self.white else -1
-        vib = self.vib and om_ratio > 0.0
+        i_rw = self._walk() if self.rw_kick else -1
         p0 = self.psi_prev
         dpsi = psi - p0
         if dpsi < 0.0:
             dpsi += 4.0 * math.pi                                           # psi is kept modulo 4 pi
-        a = _block(self.x, prev, cur, self._nz, i_nz, vib, dpsi, p0, om_ratio * om_ratio, self.M1, self._amp,
-                   self.harm, self._K, self.inv_dth)
-        self.prev = cur
         self.psi_prev = psi
-        gb = self.gyro_bias
-        if self.rw_kick:
-            i, rw = self._rwi, self._rw
-            if i >= len(rw):
-                rw = self._rw = (self.rng.standard_normal((_ROWS, 3)) * self.rw_kick).ravel().tolist()
-                i = 0
-            self._rwi = i + 3
-            gb[0] += rw[i]
-            gb[1] += rw[i + 1]
-            gb[2] += rw[i + 2]
-        ab = self.accel_bias
-        return ((a[0] + ab[0], a[1] + ab[1], a[2] + ab[2]), (a[3] + gb[0], a[4] + gb[1], a[5] + gb[2]))
+        first, self._first = self._first, False
+        return _block(self.state, first, f_b, w_b, self.g_sens, self._nz, i_nz, self._rw, i_rw,
+                      self.vib and om_ratio > 0.0, dpsi, p0, om_ratio * om_ratio, self.M1, self._amp, self.harm,
+                      self._K, self.inv_dth)
 
 
 @njit(cache=True)
-def _block(x, prev, cur, nz, i_nz, vib, dpsi, p0, s2, M, amp, harm, K, inv_dth):
-    """One HIL sample of the block filter ``[mean; x']``: returns the mean (6-tuple), ``x`` becomes x'.
+def _block(state, first, f_b, w_b, gs, nz, i_nz, rw, i_rw, vib, dpsi, p0, s2, M, amp, harm, K, inv_dth):
+    """One HIL sample: ``(accel, gyro)`` from the true specific force ``f_b`` and rate ``w_b``.
 
-    ``[mean; x'] = M1 @ [x; previous; current] + Re P @ A_cos + Im P @ A_sin + noise`` of
-    :class:`InertialSensors`, per channel in floats: ``M`` is M1, ``amp`` the line amplitudes
-    (rows cos 1/rev, 2/rev, tail, then sin), each line's response ``P`` interpolated in the
-    table ``K`` at ``h dpsi`` and turned to the line's phase ``h psi0`` (scaled by ``s2`` =
-    (Omega/Omega_nom)^2); ``nz[i_nz]`` the sample's noise through W (``i_nz`` < 0: none).
-    ``vib`` False: the rotor is stopped, no lines.  Zero amplitudes are left out of the sums,
-    which run in a fixed order (numba, no fastmath): the same run gives the same bits.
+    The block filter ``[mean; x'] = M1 @ [x; previous; current] + Re P @ A_cos + Im P @ A_sin
+    + noise`` of :class:`InertialSensors`, per channel in floats, on the truth with the gyro's
+    g-sensitivity ``gs`` folded in; then the biases (the gyro's walks by ``rw[i_rw]``).
+    ``state`` is :attr:`InertialSensors.state` (filter, previous truth, biases), updated in
+    place; ``first``: no previous sample (the current one stands in).  ``M`` is M1, ``amp``
+    the line amplitudes (rows cos 1/rev, 2/rev, tail, then sin), each line's response ``P``
+    interpolated in the table ``K`` at ``h dpsi`` and turned to the line's phase ``h psi0``
+    (scaled by ``s2`` = (Omega/Omega_nom)^2); ``nz[i_nz]`` the sample's noise through W
+    (``i_nz`` < 0: none).  ``vib`` False: the rotor is stopped, no lines.  Zero amplitudes
+    are left out of the sums, which run in a fixed order (numba, no fastmath): the same run
+    gives the same bits.
     """
-    rows, ns = M.shape[0], x.shape[0]
+    rows, ns = M.shape[0], state.shape[0] - 2
+    x = state[:ns]
+    prev = state[ns]
+    bias = state[ns + 1]
+    fx, fy, fz = f_b
+    cur = (fx, fy, fz, w_b[0] + gs * fx, w_b[1] + gs * fy, w_b[2] + gs * fz)
+    if first:
+        for c in range(6):
+            prev[c] = cur[c]
     lines = np.empty((rows, 6))          # each line's response, Re then Im, per row
     out = np.empty((rows, 6))
     if vib:
@@ -244,7 +261,13 @@ def _block(x, prev, cur, nz, i_nz, vib, dpsi, p0, s2, M, amp, harm, K, inv_dth):
     for j in range(ns):
         for c in range(6):
             x[j, c] = out[1 + j, c]
-    return out[0, 0], out[0, 1], out[0, 2], out[0, 3], out[0, 4], out[0, 5]
+    for c in range(6):
+        prev[c] = cur[c]
+    if i_rw >= 0:
+        for c in range(3):
+            bias[3 + c] += rw[i_rw, c]
+    return ((out[0, 0] + bias[0], out[0, 1] + bias[1], out[0, 2] + bias[2]),
+            (out[0, 3] + bias[3], out[0, 4] + bias[4], out[0, 5] + bias[5]))
 
 
 def alias_hz(f_hz: float, fs_hz: float) -> float:

@@ -81,7 +81,7 @@ class Imu:
     @property
     def gyro_bias(self) -> tuple:
         """The gyro bias now (it walks), rad/s."""
-        return tuple(self.inertial.gyro_bias) if self.inertial else (0.0, 0.0, 0.0)
+        return self.inertial.gyro_bias if self.inertial else (0.0, 0.0, 0.0)
 
     def sample(self, t_us, f_b, w_b, R, psi, om_ratio, p_pa, t_k, rho, u_air, air):
         """One HIL_SENSOR's values.

@@ -163,6 +163,8 @@ class Derivative:
         self.skids = np.zeros((4, 6))
         self.skids[:, :3] = pts
         self.ds = np.zeros(N_STATE)
+        # load the kernels from numba's cache (or compile them) now, not inside the first 120 Hz step
+        _rk4((0.0,) * 9 + (1.0,) + (0.0,) * 6 + (100.0, 0.0, 0.0), (0.0,) * 8 + (1.2,), False, self.skids, c, 1e-3)
 
     def skid_array(self, anchors) -> np.ndarray:
         a = self.skids
