@@ -36,3 +36,16 @@ def test_same_run_as_recorded(sensors, rate, seed):
 
 def test_same_seed_twice_is_identical():
     assert run("report", 120.0, 3) == run("report", 120.0, 3)
+
+
+def test_the_step_compiles_nothing():
+    """The compiled kernels are loaded when the plant is built; a run (ground, spin-up, hover) adds no
+    signature to them (a new one would be a compile of seconds inside the 120 Hz path)."""
+    from plant import dynamics, imu
+    from plant.model import Helicopter
+    Helicopter(sensors="report")
+    kernels = (dynamics._rk4, imu._block)
+    before = [len(k.signatures) for k in kernels]
+    run("report", 120.0, 3)
+    run("ideal", 200.0, 3)
+    assert [len(k.signatures) for k in kernels] == before
