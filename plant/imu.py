@@ -14,7 +14,7 @@ filter state ``x`` one matrix gives both the block mean and the next state::
 
     [mean; x'] = W @ [x; U]          (W is (1 + n) x (n + N), built once)
 
-which makes the whole 1 kHz chain about fifteen small numpy operations per HIL sample.
+which makes the whole 1 kHz chain one small compiled kernel (:func:`_block`, numba) per HIL sample.
 
 Vibration (amplitudes at nominal rotor speed, scaled with (Omega/Omega_nom)^2):
 main-rotor 1/rev (x, y: imbalance), 2/rev (z, and a little x, y: the two-blade
@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from plant.params import SensorProfile
 
@@ -126,7 +127,6 @@ class InertialSensors:
         period = 2.0 * math.pi * n                                  # K(theta) repeats (f_j = (j + 1) / n)
         theta = np.linspace(0.0, period, _GRID + 1)
         K = Wu @ np.exp(1j * np.outer(frac, theta))                 # (rows, grid + 1)
-        self.K = K.tolist()                                         # complex, per row
         self.inv_dth = _GRID / period
         self.harm = (1.0, 2.0, float(tr_gear))
         gs = self.g_sens = prof.gyro_g_sens_rad_s_per_m_s2
@@ -143,116 +143,131 @@ class InertialSensors:
         self.sig = np.array([prof.accel_nd_m_s2_rthz * root] * 3 + [prof.gyro_nd_rad_s_rthz * root] * 3)
         self.white = bool(np.any(self.sig))
         self._wu = Wu
-        self._nz: list = []
+        self._nz = np.zeros((0, rows, 6))      # a block of sub-sample noise through W, one (rows, 6) per sample
         self._nzi = 0
         sgn = rng.standard_normal(6)
         self.accel_bias = tuple(float(x) * prof.accel_bias_m_s2 for x in sgn[:3])
-        self.gyro_bias = [float(x) * prof.gyro_bias_rad_s for x in sgn[3:]]
         self.rw_kick = prof.gyro_bias_rw_rad_s_rts * math.sqrt(dt)
-        self._rw: list = []
+        self._rw = np.zeros((0, 3))          # a block of the gyro bias's random-walk steps
         self._rwi = 0
-        # the block filter, unrolled in floats: one function with and one without the vibration lines
-        self._amp = amp.tolist()
-        self._core = _make_core(self.M1.tolist(), ns, self._amp, self.harm, self.K, self.inv_dth, True, self.white)
-        self._core_still = _make_core(self.M1.tolist(), ns, self._amp, self.harm, self.K, self.inv_dth, False,
-                                      self.white)
-        self.x = [0.0] * (6 * ns)            # filter state, row by row (6 channels each)
-        self.prev: tuple | None = None       # the previous sample's truth (g-sensitivity folded)
+        self._amp = amp
+        self._K = K
+        # the kernel's state, one array: rows 0..ns-1 the filter state (6 channels each), row ns the
+        # previous sample's truth (g-sensitivity folded), row ns + 1 the biases (accel x y z, gyro x y z)
+        self.state = np.zeros((ns + 2, 6))
+        self.state[ns + 1, :3] = self.accel_bias
+        self.state[ns + 1, 3:] = [float(x) * prof.gyro_bias_rad_s for x in sgn[3:]]
+        self._first = True                   # no previous sample yet: the first one stands in for it
         self.psi_prev = 0.0
+        # load the kernel from numba's cache (or compile it) now, on a scratch state, not in the first step
+        _block(self.state.copy(), True, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), gs, self._nz, -1, self._rw, -1, False,
+               0.0, 0.0, 1.0, self.M1, amp, self.harm, K, self.inv_dth)
 
-    def _noise(self) -> list:
-        """The next sample's sub-sample noise through W: ``rows`` rows of 6, flat.
+    @property
+    def gyro_bias(self) -> tuple:
+        """The gyro bias now (it walks), rad/s."""
+        return tuple(self.state[self.ns + 1, 3:].tolist())
 
-        Blocks are flat lists (one object for the garbage collector; see plant.sensors.NoiseBlock).
-        """
-        i, m = self._nzi, 6 * self.rows
+    def _noise(self) -> int:
+        """Index of the next sample's sub-sample noise through W in the block ``_nz`` (drawn ``_ROWS`` at a time)."""
+        i = self._nzi
         if i >= len(self._nz):
             z = self.rng.standard_normal((_ROWS, self.n, 6))
             z *= self.sig
             z[:, :, 3:] += self.g_sens * z[:, :, :3]
-            self._nz = np.matmul(self._wu, z).ravel().tolist()       # (rows, n) @ (n, 6) per sample
+            self._nz = np.matmul(self._wu, z)       # (rows, n) @ (n, 6) per sample
             i = 0
-        self._nzi = i + m
-        return self._nz[i:i + m]
+        self._nzi = i + 1
+        return i
+
+    def _walk(self) -> int:
+        """Index of the gyro bias's next random-walk step in the block ``_rw`` (drawn ``_ROWS`` at a time)."""
+        i = self._rwi
+        if i >= len(self._rw):
+            self._rw = self.rng.standard_normal((_ROWS, 3)) * self.rw_kick
+            i = 0
+        self._rwi = i + 1
+        return i
 
     def sample(self, f_b, w_b, psi: float, om_ratio: float):
         """(accel m/s^2, gyro rad/s) at the HIL rate; ``psi`` the rotor azimuth at the sample time."""
-        gs = self.g_sens
-        fx, fy, fz = f_b
-        cur = (fx, fy, fz, w_b[0] + gs * fx, w_b[1] + gs * fy, w_b[2] + gs * fz)   # truth, g-sensitivity folded
-        prev = self.prev or cur
-        nz = self._noise() if self.white else None
-        if self.vib and om_ratio > 0.0:
-            p0 = self.psi_prev
-            dpsi = psi - p0
-            if dpsi < 0.0:
-                dpsi += 4.0 * math.pi                                       # psi is kept modulo 4 pi
-            a, self.x = self._core(self.x, prev, cur, nz, dpsi, p0, om_ratio * om_ratio)
-        else:
-            a, self.x = self._core_still(self.x, prev, cur, nz)
-        self.prev = cur
+        i_nz = self._noise() if self.white else -1
+        i_rw = self._walk() if self.rw_kick else -1
+        p0 = self.psi_prev
+        dpsi = psi - p0
+        if dpsi < 0.0:
+            dpsi += 4.0 * math.pi                                           # psi is kept modulo 4 pi
         self.psi_prev = psi
-        gb = self.gyro_bias
-        if self.rw_kick:
-            i, rw = self._rwi, self._rw
-            if i >= len(rw):
-                rw = self._rw = (self.rng.standard_normal((_ROWS, 3)) * self.rw_kick).ravel().tolist()
-                i = 0
-            self._rwi = i + 3
-            gb[0] += rw[i]
-            gb[1] += rw[i + 1]
-            gb[2] += rw[i + 2]
-        ab = self.accel_bias
-        return ((a[0] + ab[0], a[1] + ab[1], a[2] + ab[2]), (a[3] + gb[0], a[4] + gb[1], a[5] + gb[2]))
+        first, self._first = self._first, False
+        return _block(self.state, first, f_b, w_b, self.g_sens, self._nz, i_nz, self._rw, i_rw,
+                      self.vib and om_ratio > 0.0, dpsi, p0, om_ratio * om_ratio, self.M1, self._amp, self.harm,
+                      self._K, self.inv_dth)
 
 
-def _make_core(M, ns: int, amp, harm, K, inv_dth: float, vib: bool, white: bool):
-    """Generate ``core(x, prev, cur, nz[, dpsi, psi0, s2]) -> (mean 6-tuple, next filter state)``.
+@njit(cache=True)
+def _block(state, first, f_b, w_b, gs, nz, i_nz, rw, i_rw, vib, dpsi, p0, s2, M, amp, harm, K, inv_dth):
+    """One HIL sample: ``(accel, gyro)`` from the true specific force ``f_b`` and rate ``w_b``.
 
-    It is the block filter ``[mean; x'] = M1 @ [x; previous; current] + Re P @ A_cos + Im P @ A_sin
-    + noise`` of :class:`InertialSensors` written out in floats (numpy costs about 1 us a call on
-    arrays this small): ``M`` (the rows of M1) and the amplitudes ``amp`` are literals, the zero
-    amplitudes are left out, and each line's response ``P`` is interpolated in the table ``K``
-    (rows of complex) at ``h dpsi`` and turned to the line's phase ``h psi0``, as the docstring of
-    :class:`InertialSensors` says.  ``vib`` False: the rotor is stopped, no lines.
+    The block filter ``[mean; x'] = M1 @ [x; previous; current] + Re P @ A_cos + Im P @ A_sin
+    + noise`` of :class:`InertialSensors`, per channel in floats, on the truth with the gyro's
+    g-sensitivity ``gs`` folded in; then the biases (the gyro's walks by ``rw[i_rw]``).
+    ``state`` is :attr:`InertialSensors.state` (filter, previous truth, biases), updated in
+    place; ``first``: no previous sample (the current one stands in).  ``M`` is M1, ``amp``
+    the line amplitudes (rows cos 1/rev, 2/rev, tail, then sin), each line's response ``P``
+    interpolated in the table ``K`` at ``h dpsi`` and turned to the line's phase ``h psi0``
+    (scaled by ``s2`` = (Omega/Omega_nom)^2); ``nz[i_nz]`` the sample's noise through W
+    (``i_nz`` < 0: none).  ``vib`` False: the rotor is stopped, no lines.  Zero amplitudes
+    are left out of the sums, which run in a fixed order (numba, no fastmath): the same run
+    gives the same bits.
     """
-    rows = 1 + ns
-    ch = range(6)
-    lines = [f"def core(x, prev, cur, nz{', dpsi, p0, s2' if vib else ''}):"]
-    if ns:
-        lines.append("    " + ", ".join(f"x{j}_{c}" for j in range(ns) for c in ch) + ", = x")
-    lines.append("    " + ", ".join(f"pv{c}" for c in ch) + ", = prev")
-    lines.append("    " + ", ".join(f"cu{c}" for c in ch) + ", = cur")
-    ns_env = {"cos": math.cos, "sin": math.sin, "G": _GRID, "inv": inv_dth}
+    rows, ns = M.shape[0], state.shape[0] - 2
+    x = state[:ns]
+    prev = state[ns]
+    bias = state[ns + 1]
+    fx, fy, fz = f_b
+    cur = (fx, fy, fz, w_b[0] + gs * fx, w_b[1] + gs * fy, w_b[2] + gs * fz)
+    if first:
+        for c in range(6):
+            prev[c] = cur[c]
+    lines = np.empty((rows, 6))          # each line's response, Re then Im, per row
+    out = np.empty((rows, 6))
     if vib:
-        for r in range(rows):
-            ns_env[f"K{r}"] = K[r]
-        for hi, h in enumerate(harm):
-            lines += [f"    th = ({h!r} * dpsi * inv) % G",
-                      "    i = int(th)",
-                      "    t = th - i",
-                      f"    e = complex(cos({h!r} * p0) * s2, sin({h!r} * p0) * s2)"]
+        for hi in range(3):
+            hh = harm[hi]
+            th = (hh * dpsi * inv_dth) % _GRID
+            i = int(th)
+            t = th - i
+            e = complex(math.cos(hh * p0) * s2, math.sin(hh * p0) * s2)
             for r in range(rows):
-                lines += [f"    a = K{r}[i]",
-                          f"    z = (a + t * (K{r}[i + 1] - a)) * e",
-                          f"    cr{r}_{hi} = z.real",
-                          f"    ci{r}_{hi} = z.imag"]
-    outs = []
+                a = K[r, i]
+                z = (a + t * (K[r, i + 1] - a)) * e
+                lines[r, hi] = z.real
+                lines[r, 3 + hi] = z.imag
     for r in range(rows):
-        m = M[r]
-        for c in ch:
-            terms = [f"{m[j]!r} * x{j}_{c}" for j in range(ns)]
-            terms += [f"{m[ns]!r} * pv{c}", f"{m[ns + 1]!r} * cu{c}"]
+        for c in range(6):
+            o = M[r, ns] * prev[c] if ns == 0 else M[r, 0] * x[0, c]
+            for j in range(1, ns):
+                o += M[r, j] * x[j, c]
+            if ns:
+                o += M[r, ns] * prev[c]
+            o += M[r, ns + 1] * cur[c]
             if vib:
-                terms += [f"cr{r}_{hi} * {amp[hi][c]!r}" for hi in range(3) if amp[hi][c] != 0.0]
-                terms += [f"ci{r}_{hi} * {amp[3 + hi][c]!r}" for hi in range(3) if amp[3 + hi][c] != 0.0]
-            if white:
-                terms.append(f"nz[{6 * r + c}]")
-            lines.append(f"    o{r}_{c} = " + " + ".join(terms))
-            outs.append(f"o{r}_{c}")
-    lines.append(f"    return ({', '.join(outs[:6])},), [{', '.join(outs[6:])}]")
-    exec("\n".join(lines), ns_env)  # noqa: S102 - generated from the fixed template above
-    return ns_env.pop("core")        # (not left in its own globals: no reference cycle)
+                for k in range(6):
+                    if amp[k, c] != 0.0:
+                        o += lines[r, k] * amp[k, c]
+            if i_nz >= 0:
+                o += nz[i_nz, r, c]
+            out[r, c] = o
+    for j in range(ns):
+        for c in range(6):
+            x[j, c] = out[1 + j, c]
+    for c in range(6):
+        prev[c] = cur[c]
+    if i_rw >= 0:
+        for c in range(3):
+            bias[3 + c] += rw[i_rw, c]
+    return ((out[0, 0] + bias[0], out[0, 1] + bias[1], out[0, 2] + bias[2]),
+            (out[0, 3] + bias[3], out[0, 4] + bias[4], out[0, 5] + bias[5]))
 
 
 def alias_hz(f_hz: float, fs_hz: float) -> float:
