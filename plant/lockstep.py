@@ -144,18 +144,22 @@ class HilServer:
         if not self.lockstep:
             return buf
         self._chunk.append(buf)
-        return self.flush() if self.n % self.batch == 0 else None
+        return None if self.n % self.batch else self.flush()
 
     def flush(self) -> bytes | None:
         """The datagram of the samples stepped since the last one (None if there are none): at a full
         ``batch`` from :meth:`step`, or when the plant stops part-way through one."""
-        if not self._chunk:
+        chunk, outbox, n = self._chunk, self.outbox, self.n
+        if len(chunk) == 1:
+            buf = outbox[n] = chunk[0]
+        elif chunk:
+            buf = b"".join(chunk)
+            for j in range(n - len(chunk) + 1, n + 1):
+                outbox[j] = buf
+        else:
             return None
-        buf = b"".join(self._chunk) if len(self._chunk) > 1 else self._chunk[0]
-        for j in range(self.n - len(self._chunk) + 1, self.n + 1):
-            self.outbox[j] = buf
-        self._chunk.clear()
-        if len(self.outbox) > self.latency + self.batch:
+        chunk.clear()
+        if len(outbox) > self.latency + self.batch:
             for old in [j for j in self.outbox if j <= self.n - self.latency - 1]:   # answered, by the rule
                 del self.outbox[old]
         return buf
