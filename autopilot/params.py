@@ -80,7 +80,7 @@ def _servo(ch: int) -> tuple[ParamDef, ...]:
 
 PARAMS: tuple[ParamDef, ...] = (
     # ---- estimator (report Secs. III-IV)
-    ParamDef("EST_TYPE", GYRO_TILT_COMPASS, 0, 6, "",
+    ParamDef("EST_TYPE", MEKF, 0, 6, "",
              "attitude estimator: " + ", ".join(f"{int(t)} {t.name}" for t in EST_TYPE)
              + " (beyond the report); switchable in flight",
              "gyro-compensated tilt sensor and compass", "Sec. VI.D", integer=True),
@@ -239,6 +239,11 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("FS_RC_TIME", 2.0, 0.0, 120.0, "s", "sticks centred this long after an override lapsed: RC failsafe "
              "(manual and assisted modes, in the air)", "", ""),
     ParamDef("FS_RC_ACT", 1, 0, 2, "", "RC failsafe: 0 keep holding, 1 RTL, 2 land", "", "", integer=True),
+    # ---- estimator additions (appended: the PARAM_VALUE indices of the others stay)
+    ParamDef("EST_MAG_LEARN", 1, 0, 1, "",
+             "MEKF: learn the magnetometer's body-frame field offset (uncalibrated hard iron, motor current) in "
+             "flight as three states, the field vector against the WMM (docs/estimators.md); 0 = direction only",
+             "", "", integer=True),
 )
 
 BY_NAME: dict[str, ParamDef] = {p.name: p for p in PARAMS}

@@ -33,8 +33,8 @@ def estimator_gains(est_type: int, p) -> dict:
         w = p["EST_W_PSEUDO"]
         return dict(weights=(p["EST_W_GRAV"], p["EST_W_MAG"]), pseudo_weights=(w / 2.0, w / 2.0),
                     gyro_tau_s=p["EST_GYRO_TAU"], accel_tau_s=p["EST_ACC_TAU"], mag_tau_s=p["EST_MAG_TAU"])
-    if est_type == E.MEKF:
-        return {}
+    if est_type == E.MEKF:          # the magnetometer reads gauss, the WMM reference is in nT
+        return dict(mag_ref_scale=1e-5 if p["EST_MAG_LEARN"] else 0.0)
     return dict(gyro_tau_s=p["EST_GYRO_TAU"])
 
 

@@ -109,6 +109,9 @@ class MekfParams(NamedTuple):
     quiet_rate: float = 1.0      # rad/s
     quiet_acc: float = 2.0       # m/s^2
     reset_sigma: float = math.radians(3.0)   # attitude std after ``reset`` (a given, presumably good, attitude)
+    mag_field: float = 0.0       # |B| in the magnetometer's unit; > 0: body-field (hard-iron) states, else unit vectors
+    ofs0_sigma: float = 0.25     # initial std of each body-field offset, fraction of |B|
+    ofs_rw: float = 1e-3         # its random walk, fraction of |B| per sqrt(s) (motor current, soft iron)
 
 
 class MekfState(NamedTuple):
@@ -138,6 +141,7 @@ class MekfState(NamedTuple):
     gps_seen: bool = False
     t0_us: int = -1                             # time of the (re)start
     from_reset: bool = False                    # started by ``reset`` (not re-aligned since)
+    ofs: tuple = _ZERO3                         # body-field offset d (hard iron), fraction of |B| (mag_field > 0)
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
@@ -147,7 +151,8 @@ def _ro(a: np.ndarray) -> np.ndarray:
 
 def _P0(p: MekfParams, att_sigma: float | None = None) -> np.ndarray:
     a = p.att0_sigma if att_sigma is None else att_sigma
-    return _ro(np.diag([a * a] * 3 + [p.bias0_sigma ** 2] * 3))
+    ofs = [p.ofs0_sigma ** 2] * 3 if p.mag_field > 0.0 else []
+    return _ro(np.diag([a * a] * 3 + [p.bias0_sigma ** 2] * 3 + ofs))
 
 
 _MON0 = (0.0, 0.0, 0.0, 0.0, 0)
@@ -205,28 +210,36 @@ _I3 = np.eye(3)
 
 
 def _fuse(P, q, mag, acc, gate):
-    """Joint unit-vector update, H = [[b^ x], 0] per vector: ``mag`` = (b, b^, var); ``acc`` the same
-    or None.  The accelerometer's normalised innovation above gate^2 scales its noise by the excess
-    (a soft gate).  -> (P, q, bias correction)."""
-    bm, bhm, vm = mag
+    """Joint vector update.  ``mag`` = (b, b^, var, a): measured, predicted, noise variance per axis and
+    a = A(q^) r, the reference in the body frame (H = [[a x], 0] for a unit vector, b^ = a; with
+    body-field states b^ = a + d and H = [[a x], 0, I]); ``acc`` = (b, b^, var) or None.  The
+    accelerometer's normalised innovation above gate^2 scales its noise by the excess (a soft
+    gate).  -> (P, q, bias correction, offset correction or [])."""
+    bm, bhm, vm, am = mag
+    N = P.shape[0]
+    zm = [0.0] * (N - 3)
+    mrows = [r + zm for r in _skew_rows(am)]
+    if N == 9:
+        for i in range(3):
+            mrows[i][6 + i] = 1.0
     if acc is None:
-        rows = _skew_rows(bhm)
+        rows = mrows
         y = [bm[0] - bhm[0], bm[1] - bhm[1], bm[2] - bhm[2]]
         var = [vm, vm, vm]
     else:
         ba, bha, va = acc
-        rows = _skew_rows(bha) + _skew_rows(bhm)
+        rows = [r + zm for r in _skew_rows(bha)] + mrows
         y = [ba[0] - bha[0], ba[1] - bha[1], ba[2] - bha[2], bm[0] - bhm[0], bm[1] - bhm[1], bm[2] - bhm[2]]
         var = [va, va, va, vm, vm, vm]
     Ha = np.array(rows)
     y = np.array(y)
-    PHt = P[:, :3] @ Ha.T                                       # P H^T (6 x m)
-    S = Ha @ PHt[:3]
+    PHt = P @ Ha.T                                              # P H^T (N x m)
+    S = Ha @ PHt
     S.flat[::len(var) + 1] += var
     if acc is not None and gate > 0.0:
         nis = _nis3(S[:3, :3].tolist(), y[:3].tolist())
         if nis > gate * gate:                                   # soft gate: inflate R_acc by the excess
-            S.flat[0:12:7] += va * (nis / (gate * gate) - 1.0)
+            S.flat[0:15:7] += va * (nis / (gate * gate) - 1.0)
     K = np.linalg.solve(S, PHt.T).T
     dx = K @ y
     P = P - K @ PHt.T
@@ -234,7 +247,7 @@ def _fuse(P, q, mag, acc, gate):
     d = dx.tolist()
     q = quat_mul_t((0.5 * d[0], 0.5 * d[1], 0.5 * d[2], 1.0), q)
     nq = 1.0 / math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
-    return P, (q[0] * nq, q[1] * nq, q[2] * nq, q[3] * nq), d[3:]
+    return P, (q[0] * nq, q[1] * nq, q[2] * nq, q[3] * nq), d[3:6], d[6:]
 
 
 def _mon_add(m, T, b, r, var):
@@ -273,22 +286,25 @@ def _update(p: MekfParams, s: MekfState, q, acc_sum, mag_sum, n, t_us, dt, quiet
     A_now = np.array(T).reshape(3, 3)
     R = A_now @ np.array(dcm_t(s.q_then)).reshape(3, 3).T
     G = -0.5 * dt * (_I3 + R)
-    P = s.P
-    Paa, Pab, Pbb = P[:3, :3], P[:3, 3:], P[3:, 3:]
-    RPab_G = R @ Pab + G @ Pbb
-    RPaa_G = R @ Paa + G @ Pab.T
-    Paa2 = RPaa_G @ R.T + RPab_G @ G.T
-    Pf = np.empty((6, 6))
-    Pf[:3, :3] = Paa2
-    Pf[:3, 3:] = RPab_G
-    Pf[3:, :3] = RPab_G.T
-    Pf[3:, 3:] = Pbb
-    Pf.flat[0:21:7] += p.gyro_density ** 2 * dt
-    Pf.flat[21:36:7] += p.bias_rw ** 2 * dt
+    P = s.P                                                     # Phi P Phi^T: the attitude rows, then columns
+    N = P.shape[0]
+    Pf = P.copy()
+    Pf[:3] = R @ P[:3] + G @ P[3:6]
+    Pf[:, :3] = Pf[:, :3] @ R.T + Pf[:, 3:6] @ G.T
+    Pf.flat[0:3 * N:N + 1] += p.gyro_density ** 2 * dt
+    Pf.flat[3 * N + 3:6 * N:N + 1] += p.bias_rw ** 2 * dt
+    if N == 9:
+        Pf.flat[6 * N + 6::N + 1] += p.ofs_rw ** 2 * dt
     gps_ok = s.gps_t_us >= 0 and (t_us - s.gps_t_us) * 1e-6 <= p.gps_timeout_s
-    b_mag, _ = _unit(mag_sum)
     rm = p.mag_ref_i
     var_mag = p.mag_sigma ** 2 / n
+    ofs = s.ofs
+    if p.mag_field > 0.0:                                       # the mean field in |B| units; its direction
+        m_vec = (mag_sum[0] / n, mag_sum[1] / n, mag_sum[2] / n)     # without the offset d
+        b_mag, _ = _unit((m_vec[0] - ofs[0], m_vec[1] - ofs[1], m_vec[2] - ofs[2]))
+    else:
+        b_mag, _ = _unit(mag_sum)
+        m_vec = b_mag
     if not s.aligned:
         # start-up / re-alignment: TRIAD of the averaged vectors (gravity from the latest GPS acceleration)
         ax, ay, az = s.a_n if gps_ok else _ZERO3
@@ -335,8 +351,12 @@ def _update(p: MekfParams, s: MekfState, q, acc_sum, mag_sum, n, t_us, dt, quiet
         acc_meas = (b_acc, _rot(T, G_REF_I), var_acc)
     # -- magnetometer
     inn_mag = _mon_add(inn_mag, T, b_mag, rm, var_mag)
-    Pf, q, db = _fuse(Pf, q, (b_mag, _rot(T, rm), var_mag), acc_meas, p.acc_gate_sigma)
+    a_m = _rot(T, rm)
+    Pf, q, db, dd = _fuse(Pf, q, (m_vec, (a_m[0] + ofs[0], a_m[1] + ofs[1], a_m[2] + ofs[2]), var_mag, a_m),
+                          acc_meas, p.acc_gate_sigma)
     bias = (bias[0] + db[0], bias[1] + db[1], bias[2] + db[2])
+    if dd:
+        ofs = (ofs[0] + dd[0], ofs[1] + dd[1], ofs[2] + dd[2])
     # -- innovation monitor: re-align only after realign_n bad windows with no manoeuvre
     inn_t, inn_bad, aligned = s.inn_t + dt, s.inn_bad, True
     if inn_t >= p.realign_s:
@@ -348,7 +368,7 @@ def _update(p: MekfParams, s: MekfState, q, acc_sum, mag_sum, n, t_us, dt, quiet
             aligned, inn_bad, bias = False, 0, _ZERO3           # has absorbed the large innovations: drop it
         inn_t, inn_acc, inn_mag, quiet = 0.0, _MON0, _MON0, True
     return dict(quat=q, bias=bias, P=_ro(Pf), aligned=aligned, inn_t=inn_t, inn_bad=inn_bad, inn_acc=inn_acc,
-                inn_mag=inn_mag, quiet=quiet, gps_pend=pend, c_hist=hist, q_g=qg)
+                inn_mag=inn_mag, quiet=quiet, gps_pend=pend, c_hist=hist, q_g=qg, ofs=ofs)
 
 
 def mekf_step(p: MekfParams, s: MekfState, dt: float, gyro, accel, mag, t_us: int = -1) -> MekfState:
@@ -362,7 +382,7 @@ def mekf_step(p: MekfParams, s: MekfState, dt: float, gyro, accel, mag, t_us: in
     mx, my, mz = s.mag_sum
     ax, ay, az = ax - (dy * az - dz * ay), ay - (dz * ax - dx * az), az - (dx * ay - dy * ax)
     mx, my, mz = mx - (dy * mz - dz * my), my - (dz * mx - dx * mz), mz - (dx * my - dy * mx)
-    mn = 1.0 / math.sqrt(mag[0] ** 2 + mag[1] ** 2 + mag[2] ** 2)
+    mn = 1.0 / (p.mag_field if p.mag_field > 0.0 else math.sqrt(mag[0] ** 2 + mag[1] ** 2 + mag[2] ** 2))
     acc = (ax + accel[0] * dt, ay + accel[1] * dt, az + accel[2] * dt)     # sum of f dt (E13: g^B = -f)
     mg = (mx + mag[0] * mn, my + mag[1] * mn, mz + mag[2] * mn)
     n = s.n + 1
@@ -406,6 +426,7 @@ class Mekf(Estimator):
                  gate_acc_rad: float = math.radians(10.0), gate_mag_rad: float = math.radians(5.0),
                  acc_gate_sigma: float = 4.0, quiet_rate_rad_s: float = 1.0, quiet_acc_m_s2: float = 2.0,
                  reset_sigma_rad: float = math.radians(3.0),
+                 mag_ref_scale: float = 0.0, mag_offset_sigma: float = 0.25, mag_offset_rw: float = 1e-3,
                  max_dt_s: float | None = None):
         mx, my, mz = (float(v) for v in mag_ref_ned)
         nm = math.sqrt(mx * mx + my * my + mz * mz)
@@ -420,7 +441,8 @@ class Mekf(Estimator):
                     realign_s=realign_s, realign_n=realign_n, gate_acc_rad=gate_acc_rad,
                     gate_mag_rad=gate_mag_rad, acc_gate_sigma=acc_gate_sigma,
                     quiet_rate_rad_s=quiet_rate_rad_s, quiet_acc_m_s2=quiet_acc_m_s2,
-                    reset_sigma_rad=reset_sigma_rad)
+                    reset_sigma_rad=reset_sigma_rad, mag_ref_scale=mag_ref_scale,
+                    mag_offset_sigma=mag_offset_sigma, mag_offset_rw=mag_offset_rw)
         for k, v in vals.items():
             if not (v >= 0.0 and math.isfinite(v)):
                 raise ValueError(f"{k} must be finite and >= 0, got {v}")
@@ -433,7 +455,8 @@ class Mekf(Estimator):
                             accel_nogps_factor, meas_period_s, gps_timeout_s, att0_sigma_rad,
                             bias0_sigma_rad_s, align_s, realign_s, gate_acc_rad, gate_mag_rad,
                             gps_delay_s, gps_vel_noise_m_s, accel_noise_m_s2, 1.0 / rate_hz, acc_gate_sigma,
-                            max(1, int(realign_n)), quiet_rate_rad_s, quiet_acc_m_s2, reset_sigma_rad)
+                            max(1, int(realign_n)), quiet_rate_rad_s, quiet_acc_m_s2, reset_sigma_rad,
+                            nm * mag_ref_scale, mag_offset_sigma, mag_offset_rw)
         super().__init__(params, rate_hz=rate_hz, max_dt_s=max_dt_s)
         self._gps_pending = None
         self._now = -1

@@ -270,3 +270,46 @@ def test_mekf_gps_outage_in_manoeuvres_degrades_smoothly():
     assert tilt[(t >= 15.0) & (t < 22.0)].max() < 6.0
     assert tilt[t >= 30.0].max() < 2.5                                  # recovered
     assert est.state.t0_us == 0 and np.abs(np.diff(ang[t >= 5.0])).max() < 1.0
+
+
+def test_mekf_learns_an_uncalibrated_hard_iron_in_manoeuvres():
+    """The `typical` plant's hard iron (0.09, -0.07, 0.08) G, 29 % of the field, uncalibrated: as a
+    direction only, the field pulls the MEKF 15-18 deg off (tilt included); with the body-field states
+    (``mag_ref_scale``: the field vector against the WMM) the offset is learned to 5 mG and the error
+    falls to the filter's few degrees within 10 s of manoeuvring."""
+    hard_iron = np.array([0.09, -0.07, 0.08])
+    log = _bang_bang_log(7, duration_s=30.0)
+    log["mag_b"] = log["mag_b"] + hard_iron
+    t = log["t_s"]
+    late = t >= 10.0
+    errs = {}
+    for scale in (0.0, 1e-5):
+        est = make_estimator(EST_TYPE.MEKF, rate_hz=120.0, mag_ref_ned=MAG_I, declination_rad=DECL,
+                             mag_ref_scale=scale)
+        ang, tilt = _run_errors(est, log)
+        errs[scale] = (ang, tilt, est)
+    ang, tilt, est = errs[1e-5]
+    assert ang[late].max() < 4.0 and tilt[late].max() < 2.5
+    assert np.abs(np.array(est.state.ofs) * np.linalg.norm(MAG_I) * 1e-5 - hard_iron).max() < 0.005
+    assert est.state.t0_us == 500_000 and est.state.P.shape == (9, 9)    # no re-alignment
+    ang0, tilt0, est0 = errs[0.0]
+    assert ang0[late].min() > 10.0 and tilt0[late].max() > 8.0 and est0.state.P.shape == (6, 6)
+
+
+def test_mekf_body_field_standing_still():
+    """Standing still the heading and the horizontal offset are nearly one unknown: the heading error
+    (TRIAD of the raw field at the start, 35 deg here) does not grow with the 0.25 deg/s gyro bias, the
+    hard iron does not hold the tilt off (as a direction it does, by 15 deg), and the vertical offset is
+    found."""
+    hard_iron = np.array([0.09, -0.07, 0.08])
+    log = _bang_bang_log(3, duration_s=15.0, amp=0.0)
+    log["mag_b"] = log["mag_b"] + hard_iron
+    t = log["t_s"]
+    est = make_estimator(EST_TYPE.MEKF, rate_hz=120.0, mag_ref_ned=MAG_I, declination_rad=DECL, mag_ref_scale=1e-5)
+    ang, tilt = _run_errors(est, log)
+    assert tilt[t >= 10.0].max() < 4.5
+    assert abs(est.state.ofs[2] * np.linalg.norm(MAG_I) * 1e-5 - hard_iron[2]) < 0.01
+    assert ang[-1] <= ang[t >= 5.0][0] + 1.0                             # not wandering off with the gyro bias
+    unit = make_estimator(EST_TYPE.MEKF, rate_hz=120.0, mag_ref_ned=MAG_I, declination_rad=DECL)
+    _, tilt0 = _run_errors(unit, log)
+    assert tilt0[t >= 10.0].min() > 10.0
