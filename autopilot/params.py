@@ -80,7 +80,7 @@ def _servo(ch: int) -> tuple[ParamDef, ...]:
 
 PARAMS: tuple[ParamDef, ...] = (
     # ---- estimator (report Secs. III-IV)
-    ParamDef("EST_TYPE", MEKF, 0, 6, "",
+    ParamDef("EST_TYPE", GYRO_TILT_COMPASS, 0, 6, "",
              "attitude estimator: " + ", ".join(f"{int(t)} {t.name}" for t in EST_TYPE)
              + " (beyond the report); switchable in flight",
              "gyro-compensated tilt sensor and compass", "Sec. VI.D", integer=True),
@@ -244,6 +244,10 @@ PARAMS: tuple[ParamDef, ...] = (
              "MEKF: learn the magnetometer's body-frame field offset (uncalibrated hard iron, motor current) in "
              "flight as three states, the field vector against the WMM (docs/estimators.md); 0 = direction only",
              "", "", integer=True),
+    ParamDef("EST_MAG_CHECK", 0.05, 0.0, 1.0, "",
+             "compass check at arming: a field strength off the WMM's by more than this fraction is an uncalibrated "
+             "compass (hard iron), and the vehicle flies the MEKF with body-field states (EST_TYPE 6, EST_MAG_LEARN) "
+             "instead of EST_TYPE until the next arming; 0 = off", "", ""),
 )
 
 BY_NAME: dict[str, ParamDef] = {p.name: p for p in PARAMS}

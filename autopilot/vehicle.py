@@ -364,6 +364,7 @@ class Vehicle:
         why = None if force else self.prearm_failure()
         if why:
             return DENIED, f"arming denied: {why}"
+        self.att.check_compass(self.p["EST_MAG_CHECK"])
         self.armed = True
         self.guidance.set_mode(self.guidance.mode if self.guidance.mode in (FlightMode.STABILIZED, FlightMode.ALTCTL)
                                else FlightMode.POSCTL, self._nav_input())

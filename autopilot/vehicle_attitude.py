@@ -6,6 +6,14 @@ field) a fast gyro-compensated tilt/compass aligns for ``ALIGN_US``; then the
 configured estimator takes over from that attitude (PX4: "attitude not
 converged" until then).  A change of EST_TYPE switches jolt-free.  Invalid
 samples are remembered: the failsafe and the pre-arm check read them.
+
+The compass check at arming (EST_MAG_CHECK): the field strength, averaged over
+``FIELD_TAU_S``, against the WMM's (PX4's COM_ARM_MAG_STR).  An uncalibrated hard
+iron reads 1.09-1.27 |B| at every heading on the ``typical`` plant, a calibrated
+compass within 2 %.  Off by more than EST_MAG_CHECK, the vehicle flies the MEKF
+with body-field states, which learns the offset in flight (docs/estimators.md),
+instead of EST_TYPE, and says so; the next arming with a consistent compass (after
+PREFLIGHT_CALIBRATION mag) goes back to EST_TYPE.
 """
 from __future__ import annotations
 
@@ -15,6 +23,13 @@ from link import geo
 
 ALIGN_US = 3_000_000            # initial alignment: a fast gyro-compensated tilt/compass, then EST_TYPE
 ALIGN_ALPHA = 0.05              # per 120 Hz sample: tau ~0.17 s, so the first noisy sample is forgotten
+FIELD_TAU_S = 1.0               # the compass check's average of the field strength
+NT_TO_GAUSS = 1e-5              # the WMM reference is in nT, the magnetometer reads gauss
+
+
+def compass_uncalibrated(field_ratio: float | None, tol: float) -> bool:
+    """The mean field strength over the WMM's is off 1 by more than ``tol`` (0: no check)."""
+    return tol > 0.0 and field_ratio is not None and abs(field_ratio - 1.0) > tol
 
 
 def estimator_gains(est_type: int, p) -> dict:
@@ -33,8 +48,8 @@ def estimator_gains(est_type: int, p) -> dict:
         w = p["EST_W_PSEUDO"]
         return dict(weights=(p["EST_W_GRAV"], p["EST_W_MAG"]), pseudo_weights=(w / 2.0, w / 2.0),
                     gyro_tau_s=p["EST_GYRO_TAU"], accel_tau_s=p["EST_ACC_TAU"], mag_tau_s=p["EST_MAG_TAU"])
-    if est_type == E.MEKF:          # the magnetometer reads gauss, the WMM reference is in nT
-        return dict(mag_ref_scale=1e-5 if p["EST_MAG_LEARN"] else 0.0)
+    if est_type == E.MEKF:
+        return dict(mag_ref_scale=NT_TO_GAUSS if p["EST_MAG_LEARN"] else 0.0)
     return dict(gyro_tau_s=p["EST_GYRO_TAU"])
 
 
@@ -48,6 +63,9 @@ class Attitude:
         self.invalid_since: int | None = None    # invalid samples since then
         self.invalid_last_us: int | None = None  # the last sample the estimator flagged invalid
         self.align_until_us: int | None = None
+        self.field_ratio: float | None = None   # mean |mag| over the WMM's |B| (None before the place is known)
+        self._field_ref: float | None = None    # the WMM's |B|, gauss
+        self.compass_fallback = False           # flying the MEKF because the compass check failed
         self.start_alignment()
 
     @property
@@ -66,6 +84,8 @@ class Attitude:
         """Home is known: its declination and field, and the alignment again."""
         self.declination = geo.declination_rad(lat_deg, lon_deg, alt_m)
         self.mag_ref = tuple(float(c) for c in geo.magnetic_field_ned_nt(lat_deg, lon_deg, alt_m))
+        self._field_ref = sum(c * c for c in self.mag_ref) ** 0.5 * NT_TO_GAUSS
+        self.field_ratio = None
         self.start_alignment()
 
     def _make(self, est_type: int):
@@ -80,6 +100,7 @@ class Attitude:
 
     def switch(self, est_type: int, announce: bool = True) -> None:
         """Jolt-free switch: the new estimator starts from the current attitude and bias."""
+        self.compass_fallback = False
         if not self.aligned:              # still aligning: the new type takes over when that is done
             self.est_type = est_type
             return
@@ -89,6 +110,20 @@ class Attitude:
         if announce:
             self.v.say(f"estimator {estimation.EST_TYPE(est_type).name}", Severity.INFO)
         self.estimator, self.est_type = new, est_type
+
+    def check_compass(self, tol: float) -> None:
+        """At arming: fly the MEKF with body-field states when the compass check fails, EST_TYPE when it passes."""
+        p = self.v.p
+        E = estimation.EST_TYPE
+        if compass_uncalibrated(self.field_ratio, tol) and p["EST_MAG_LEARN"]:
+            if self.est_type != E.MEKF:
+                self.switch(E.MEKF, announce=False)
+                self.compass_fallback = True
+                self.v.say(f"compass not calibrated (field {self.field_ratio:.2f} x the WMM's): flying the MEKF, "
+                           "which learns the offset; calibrate with PREFLIGHT_CALIBRATION mag", Severity.WARNING)
+        elif self.compass_fallback:
+            self.compass_fallback = False
+            self.switch(int(p["EST_TYPE"]))
 
     def step(self, t_us: int, gyro, accel, mag):
         """One sample; returns the estimate if valid, else None (the sample is remembered as invalid).
@@ -104,6 +139,10 @@ class Attitude:
         finally:
             if est is not None and est.valid:
                 self.estimate, self.invalid_since = est, None
+                if self._field_ref:               # the estimator accepted mag: 3 finite numbers, not zero
+                    r = (mag[0] * mag[0] + mag[1] * mag[1] + mag[2] * mag[2]) ** 0.5 / self._field_ref
+                    f = self.field_ratio
+                    self.field_ratio = r if f is None else f + (r - f) / (FIELD_TAU_S * self.v.rate_hz)
             else:
                 self.invalid_last_us = t_us
                 if self.invalid_since is None:

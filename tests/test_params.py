@@ -48,8 +48,7 @@ def test_report_values_converted():
     assert P.BY_NAME["TAIL_SWITCH"].default == pytest.approx(1.75 * P.BY_NAME["TAIL_MAX"].default)
     from autopilot.control import heading
     assert heading.TAIL_MAX == 0.125 and heading.TAIL_SWITCH == pytest.approx(0.21875)
-    assert P.BY_NAME["EST_TYPE"].report == "gyro-compensated tilt sensor and compass" and P.GYRO_TILT_COMPASS == 5
-    assert P.BY_NAME["EST_TYPE"].default == P.MEKF                   # the flight default (docs/estimators.md)
+    assert P.BY_NAME["EST_TYPE"].default == P.GYRO_TILT_COMPASS == 5
     assert P.EST_TYPES[P.MEKF] == "MEKF" and len(P.EST_TYPES) == 7
 
 

@@ -7,6 +7,8 @@ product, A(q) = A(dq) A(q^)) and covariance P (6x6).  Lefferts, Markley & Shuste
 "Kalman filtering for spacecraft attitude estimation", JGCD 5(5), 1982; Markley &
 Crassidis, "Fundamentals of Spacecraft Attitude Determination and Control", ch. 6.
 
+With body-field states (below) also the body-frame field offset d, error state [dtheta; db; dd] (9).
+
 Propagation, every IMU sample (pure float math):
     w^ = w_m - b^,   q^(k+1) = [cos(|w^|dt/2) I + sin(|w^|dt/2)/|w^| Omega(w^)] q^(k)   (eq. 35, E5)
     dtheta' = -[w^ x] dtheta - db - n_g,   db' = n_b
@@ -15,6 +17,15 @@ H = [[b^ x], 0], y = b - b^:
 
 * magnetometer, every ``meas_period_s`` (25 ms): b = mean m / |.|, r = m^I/|m^I| (the full
   NED field, E12);
+* or, with body-field states (``mag_ref_scale`` > 0: the magnetometer's unit per unit of
+  ``mag_ref_ned``, 1e-5 for gauss against the WMM's nT), the field VECTOR in units of |B| = |m^I|:
+      b = mean m / |B| = A(q) r + d + noise,   b^ = A(q^) r + d^,   H = [[A(q^) r x], 0, I],
+  the error state grows to [dtheta; db; dd] (9) and d (a body-fixed offset: the uncalibrated hard
+  iron, the motor current's field, the mean soft-iron error) is a random walk (``mag_offset_rw``,
+  from ``mag_offset_sigma``).  Standing still, heading and horizontal d are nearly one unknown; a
+  turn (the field rotates in the body, d does not) or an acceleration (the GPS-compensated
+  accelerometer below sees the heading) separates them, so an uncalibrated compass is calibrated
+  in flight (ArduPilot EKF3's body-field states, COMPASS_LEARN);
 * accelerometer WITH GPS velocity, once per GPS fix.  The specific force is
   f = T_IB (a_n - g_n) (E13): in a manoeuvre a helicopter feels rotor thrust, not gravity.
   Over the interval between two fixes, integrated, that is exactly
@@ -40,7 +51,7 @@ Multi-rate, to be cheap at 120 Hz in Python: the attitude is propagated every sa
 vectors are accumulated in the current body frame (each sample rotated forward with the gyro)
 and the covariance is propagated every ``meas_period_s`` in one step,
     Phi = [[A(q^_now) A(q^_then)^T, -dt_int (I + A A^T)/2], [0, I]],
-    Q = diag(s_g^2 dt_int I, s_b^2 dt_int I).
+    Q = diag(s_g^2 dt_int I, s_b^2 dt_int I[, s_d^2 dt_int I]).
 
 Alignment: after a start from measurements the filter averages ``align_s`` (0.5 s) of
 samples and starts from TRIAD of the averages (one raw sample can be tens of degrees off
