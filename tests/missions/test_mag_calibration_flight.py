@@ -69,6 +69,7 @@ def calibrate_mag(v, timeout_sim_s=30.0):
 def test_mag_calibration_in_the_hover_finds_the_hard_iron():
     with sitl(speedup=0, seed=21, sensors="typical") as v:
         v.wait_armable(timeout_sim_s=60)
+        v.param_set("EST_MAG_CHECK", 0)       # fly the tilt/compass, which trusts the compass (no MEKF fallback)
         v.arm()
         v.takeoff(CRUISE_ALT_M)
         v.wait_altitude(CRUISE_ALT_M, tol_m=0.6, timeout_sim_s=60)
