@@ -11,7 +11,11 @@ true tilt and the mean heading error (ATTITUDE - SIM_STATE).  A limit cycle show
 and tens of degrees there (``cycling``: a hover tilt above 20 deg; a steady hover here stays
 below 10).
 
-    python benchmarks/box_headings.py [--seed 12] [--wind 3,270,1] [--param EST_TYPE=6]
+By default the compass check at arming (EST_MAG_CHECK) finds the uncalibrated compass and the
+MEKF with body-field states flies; ``--param EST_MAG_CHECK=0`` flies EST_TYPE (the tilt/compass)
+with the compass as it reads, as before the check (docs/estimators.md).
+
+    python benchmarks/box_headings.py [--seed 12] [--wind 3,270,1] [--param EST_MAG_CHECK=0]
 """
 from __future__ import annotations
 
