@@ -239,6 +239,15 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("FS_RC_TIME", 2.0, 0.0, 120.0, "s", "sticks centred this long after an override lapsed: RC failsafe "
              "(manual and assisted modes, in the air)", "", ""),
     ParamDef("FS_RC_ACT", 1, 0, 2, "", "RC failsafe: 0 keep holding, 1 RTL, 2 land", "", "", integer=True),
+    # ---- estimator additions (appended: the PARAM_VALUE indices of the others stay)
+    ParamDef("EST_MAG_LEARN", 1, 0, 1, "",
+             "MEKF: learn the magnetometer's body-frame field offset (uncalibrated hard iron, motor current) in "
+             "flight as three states, the field vector against the WMM (docs/estimators.md); 0 = direction only",
+             "", "", integer=True),
+    ParamDef("EST_MAG_CHECK", 0.05, 0.0, 1.0, "",
+             "compass check at arming: a field strength off the WMM's by more than this fraction is an uncalibrated "
+             "compass (hard iron), and the vehicle flies the MEKF with body-field states (EST_TYPE 6, EST_MAG_LEARN) "
+             "instead of EST_TYPE until the next arming; 0 = off", "", ""),
 )
 
 BY_NAME: dict[str, ParamDef] = {p.name: p for p in PARAMS}
