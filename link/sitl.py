@@ -25,7 +25,6 @@ import time
 from link.geo import DEFAULT_HOME
 from link.hil import DEFAULT_RATE_HZ
 
-START_TIMEOUT_S = 30.0
 REBOOT_EXIT_CODE = 75          # the autopilot's exit code for PREFLIGHT_REBOOT_SHUTDOWN param1 = 1: start it again
 
 
@@ -81,10 +80,13 @@ def _die_with_parent() -> None:   # runs in the child between fork and exec
         pass
 
 
+def plant_port(a) -> int:
+    return a.plant_port if a.plant_port is not None else ports(a.instance)["plant"]
+
+
 def child_commands(a) -> tuple[list[str], list[str]]:
     py = [sys.executable, "-u", "-m"]
-    plant_port = a.plant_port if a.plant_port is not None else ports(a.instance)["plant"]
-    common = ["--instance", str(a.instance), "--plant-port", str(plant_port), "--rate", str(a.rate)]
+    common = ["--instance", str(a.instance), "--plant-port", str(plant_port(a)), "--rate", str(a.rate)]
     pace = ["--speedup", str(a.speedup)] + (["--free-running"] if a.free_running else [])
     plant = py + ["plant", *common, *pace, "--seed", str(a.seed), "--sensors", a.sensors,
                   "--wind", a.wind, "--home", a.home]
@@ -102,6 +104,18 @@ def child_commands(a) -> tuple[list[str], list[str]]:
     if a.gcs_lockstep:
         ap.append("--gcs-lockstep")
     return plant, ap
+
+
+def bind_plant_socket(port: int) -> socket.socket:
+    """The plant's HIL socket on 127.0.0.1:``port``, for the plant to inherit (``--inherit-fd``)."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        sock.bind(("127.0.0.1", port))
+    except OSError:
+        sock.close()
+        raise
+    return sock
 
 
 def hold_link_sockets(a) -> dict[str, socket.socket]:
@@ -187,32 +201,26 @@ def main(argv=None, prog="minirotor sitl") -> int:
     held: dict[str, socket.socket] = {}
     code = 0
     try:
-        plant = Child("plant", plant_cmd, out)
-        children.append(plant)
-        # the plant says where it listens before the autopilot may send to it
-        deadline = time.monotonic() + START_TIMEOUT_S
-        while True:
-            try:
-                name, line = out.get(timeout=0.2)
-            except queue.Empty:
-                line = ""
-            if line is None or plant.proc.poll() is not None:
-                print(f"minirotor sitl: the plant exited during start-up (code {plant.proc.poll()})", file=sys.stderr)
-                _drain(out)
-                return 1
-            if line:
-                print(f"[plant] {line}", flush=True)
-                if "listening" in line.lower():
-                    break
-            if time.monotonic() > deadline:
-                print("minirotor sitl: the plant did not start within 30 s", file=sys.stderr)
-                return 1
+        try:
+            plant_sock = bind_plant_socket(plant_port(a))
+        except OSError as exc:
+            print(f"minirotor sitl: the plant port is in use ({exc}); another plant? try --instance N "
+                  "or --plant-port PORT", file=sys.stderr)
+            return 1
         try:
             held = hold_link_sockets(a)
         except OSError as exc:
+            plant_sock.close()
             print(f"minirotor sitl: a link port is in use ({exc}); another instance? try --instance N",
                   file=sys.stderr)
             return 1
+        # the plant's port is bound here and handed over: the autopilot's first datagrams wait in it, so both
+        # children start at once (the plant's numba start-up, docs/plant.md, overlaps the autopilot's)
+        try:
+            children.append(Child("plant", plant_cmd + ["--inherit-fd", str(plant_sock.fileno())], out,
+                                  (plant_sock.fileno(),)))
+        finally:
+            plant_sock.close()          # the plant has its copy: the port stays bound while it lives
         fds = tuple(sock.fileno() for sock in held.values())
         ap_cmd += [arg for name, sock in held.items() for arg in ("--inherit-fd", f"{name}={sock.fileno()}")]
         children.append(Child("autopilot", ap_cmd, out, fds))

@@ -1,6 +1,9 @@
 """``minirotor plant``: the helicopter as a MAVLink 2 HIL server on UDP (interfaces.md 1-3, 6).
 
-The process binds 127.0.0.1:4560+N and waits for an autopilot (any
+The process binds 127.0.0.1:4560+N (or takes the socket ``minirotor sitl``
+bound for it, ``--inherit-fd``) before it builds the helicopter, so that an
+autopilot's first datagrams wait in the socket while numba loads the kernels;
+it prints "listening" when the model is ready and waits for an autopilot (any
 HIL_ACTUATOR_CONTROLS or HEARTBEAT datagram names it).  Lockstep (default):
 the pipelined protocol of link/hil.py run by :class:`plant.lockstep.HilServer`;
 ``--speedup X`` paces it to X times real time, 0 = as fast as both sides go.
@@ -24,11 +27,12 @@ import socket
 import struct
 import sys
 import time
+from typing import TYPE_CHECKING
 
 from link import geo, hil
-from link.mavlink import new_codec
-from plant.lockstep import HilServer
-from plant.model import Helicopter
+
+if TYPE_CHECKING:
+    from plant.lockstep import HilServer
 
 RESEND_S = 0.25        # wall seconds without the needed reply before re-sending the unanswered samples
 WARN_S = 2.0           # wall seconds before the one warning line
@@ -69,6 +73,9 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     ap.add_argument("--duration", type=float, default=0.0, help="stop after this many simulated seconds (0 = run until stopped)")
     ap.add_argument("--warn-after", type=float, default=WARN_S, metavar="S",
                     help="wall seconds without the needed reply before the one warning line")
+    ap.add_argument("--inherit-fd", type=int, default=None, metavar="FD",
+                    help="use this inherited socket, already bound to the HIL port (minirotor sitl binds it, "
+                         "so that the autopilot may start at once)")
     return ap
 
 
@@ -89,39 +96,36 @@ def main(argv=None, prog: str = "minirotor plant") -> int:
     if args.rate <= 0 or args.latency < 1 or not 1 <= args.batch <= args.latency + 1:
         print(f"{prog}: --rate must be > 0, --latency >= 1 and --batch 1 .. latency + 1", file=sys.stderr)
         return 2
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        sock.bind(("127.0.0.1", port))
-    except OSError as exc:
-        sock.close()
-        if exc.errno == errno.EADDRINUSE:
-            print(f"{prog}: UDP 127.0.0.1:{port} is already in use (another plant?); "
-                  f"use --instance N (port 4560+N) or --plant-port PORT", file=sys.stderr)
-        else:
-            print(f"{prog}: cannot bind UDP 127.0.0.1:{port}: {exc.strerror}", file=sys.stderr)
+    sock = _open(port, args.inherit_fd, prog)
+    if sock is None:
         return 2
     # blocking reads bounded by the kernel (SO_RCVTIMEO): waiting for a reply is one recvfrom, no poll
     sock.setblocking(True)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, struct.pack("ll", 0, int(POLL_S * 1e6)))
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
-
-    heli = Helicopter(sensors=args.sensors, seed=args.seed, home=args.home, wind=args.wind, rate_hz=args.rate)
-    codec = new_codec(1 + args.instance, 25)
-    server = HilServer(heli, codec, latency=args.latency, truth_rate_hz=args.truth_rate,
-                       lockstep=not args.free_running, batch=args.batch)
     stop = _Stop()
 
     def on_signal(signum, frame):
         stop.flag = True
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    mode = "free-running" if args.free_running else \
-        f"lockstep (latency {args.latency} samples, {server.batch} a datagram)"
-    speed = "as fast as possible" if args.speedup <= 0 and not args.free_running else f"x{args.speedup or 1.0:g}"
-    print(f"plant: listening on udp 127.0.0.1:{port}, {mode}, {args.rate:g} Hz, {speed}, "
-          f"seed {args.seed}, sensors {args.sensors}, home {args.home[0]:.6f},{args.home[1]:.6f},"
-          f"{args.home[2]:g} m hdg {args.home[3]:g}; on the ground, rotor stopped, disarmed", flush=True)
     try:
+        # the port is bound before the helicopter is built (numba's import and the kernels' load, docs/plant.md):
+        # an autopilot's first datagrams wait in the socket meanwhile, and nothing reads them before the model
+        # exists; "listening" then says the plant is ready
+        from link.mavlink import new_codec
+        from plant.lockstep import HilServer
+        from plant.model import Helicopter
+
+        heli = Helicopter(sensors=args.sensors, seed=args.seed, home=args.home, wind=args.wind, rate_hz=args.rate)
+        server = HilServer(heli, new_codec(1 + args.instance, 25), latency=args.latency,
+                           truth_rate_hz=args.truth_rate, lockstep=not args.free_running, batch=args.batch)
+        mode = "free-running" if args.free_running else \
+            f"lockstep (latency {args.latency} samples, {server.batch} a datagram)"
+        speed = "as fast as possible" if args.speedup <= 0 and not args.free_running else f"x{args.speedup or 1.0:g}"
+        print(f"plant: listening on udp 127.0.0.1:{port}, {mode}, {args.rate:g} Hz, {speed}, "
+              f"seed {args.seed}, sensors {args.sensors}, home {args.home[0]:.6f},{args.home[1]:.6f},"
+              f"{args.home[2]:g} m hdg {args.home[3]:g}; on the ground, rotor stopped, disarmed", flush=True)
         _run(sock, server, args, stop)
     finally:
         for s, h in old.items():
@@ -132,6 +136,25 @@ def main(argv=None, prog: str = "minirotor plant") -> int:
           f"{c.duplicates} duplicates, {c.resent} re-sent, {c.malformed} malformed, "
           f"{c.unexpected} unexpected, {c.stale} stale datagrams", flush=True)
     return 0
+
+
+def _open(port: int, inherit_fd: int | None, prog: str):
+    """The HIL socket: the inherited one, or a new one bound to 127.0.0.1:``port`` (None, with the reason
+    on stderr, when the port is taken)."""
+    if inherit_fd is not None:
+        return socket.socket(fileno=inherit_fd)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind(("127.0.0.1", port))
+    except OSError as exc:
+        sock.close()
+        if exc.errno == errno.EADDRINUSE:
+            print(f"{prog}: UDP 127.0.0.1:{port} is already in use (another plant?); "
+                  f"use --instance N (port 4560+N) or --plant-port PORT", file=sys.stderr)
+        else:
+            print(f"{prog}: cannot bind UDP 127.0.0.1:{port}: {exc.strerror}", file=sys.stderr)
+        return None
+    return sock
 
 
 def _run(sock, server: HilServer, args, stop: _Stop) -> None:
