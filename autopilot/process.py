@@ -288,7 +288,6 @@ class Autopilot:
             for key, _ in events:
                 if key.data is None:
                     self.on_plant(self.plant.receive(now), now)
-                    self.plant.flush()          # this datagram's answer, before the next one is read
                     if self.plant.restarted:
                         self.plant_restarted(now)
                         break

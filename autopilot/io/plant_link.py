@@ -63,45 +63,39 @@ class PlantLink:
             pass   # plant not there (yet): the announce loop keeps trying
 
     def receive(self, now_wall: float) -> list:
-        """Read one datagram (the selector said one waits); return its new messages in order
-        (:meth:`link.hil_codec.HilCodec.parse`: HIL_SENSOR a ``hil.SensorSample``, HIL_GPS a
-        ``hil.GpsSample``, SIM_STATE and anything else a pymavlink message).
+        """Drain the socket; return the new messages in order (:meth:`link.hil_codec.HilCodec.parse`:
+        HIL_SENSOR a ``hil.SensorSample``, HIL_GPS a ``hil.GpsSample``, SIM_STATE and anything else a
+        pymavlink message).
 
-        One datagram a call, not a drain: its replies go back (:meth:`flush`) before the next is read,
-        so the plant steps on while the autopilot works on the next one (the selector reports a datagram
-        still waiting at once), and no read ends in a ``BlockingIOError``.  Repeated samples are answered
-        here from the cache and not returned.
+        Repeated samples are answered here from the cache and not returned.
         """
         out = []
-        recv, replies = self.sock.recv, self.replies
-        for _ in range(256):             # ICMP errors (port unreachable before the plant was up) are skipped
+        recv, parse, replies = self.sock.recv, self.wire.parse, self.replies
+        for _ in range(256):
             try:
                 data = recv(65535)
-                break
             except (BlockingIOError, InterruptedError):
-                return out
+                break
             except ConnectionRefusedError:
                 continue
-        else:
-            return out
-        msgs, bad = self.wire.parse(data)
-        self.rx_bad += bad
-        if msgs:
-            self.last_rx_wall = now_wall
-        for kind, item in msgs:
-            if kind == HIL_SENSOR:
-                t = item.t_us
-                if t in replies:
-                    self.duplicates += 1
-                    self._send(replies[t])
-                    continue
-                if t <= self.last_t_us:
-                    if not self.replies or t < next(iter(self.replies)):
-                        self.restarted = (self.last_t_us, t)
-                        return out
-                    self.stale += 1
-                    continue
-            out.append(item)
+            msgs, bad = parse(data)
+            self.rx_bad += bad
+            if msgs:
+                self.last_rx_wall = now_wall
+            for kind, item in msgs:
+                if kind == HIL_SENSOR:
+                    t = item.t_us
+                    if t in replies:
+                        self.duplicates += 1
+                        self._send(replies[t])
+                        continue
+                    if t <= self.last_t_us:
+                        if not self.replies or t < next(iter(self.replies)):
+                            self.restarted = (self.last_t_us, t)
+                            return out
+                        self.stale += 1
+                        continue
+                out.append(item)
         return out
 
     def reply(self, cmd: hil.ActuatorCommand) -> None:
