@@ -93,6 +93,17 @@ class Scheduler:
         self.last_tick: int | None = None
         self.stale = 0
 
+    @property
+    def stats(self) -> dict[str, TaskStats]:
+        return self._stats
+
+    @stats.setter
+    def stats(self, stats: dict[str, TaskStats]) -> None:
+        """The counts (a new rate table carries the old counts on): the per-sample table follows them."""
+        self._stats = stats
+        # per task, in priority order: (name, every n ticks, its stats), so that due() reads no dict but _next
+        self._plan = tuple((t.name, self._every[t.name], stats[t.name]) for t in self.tasks)
+
     def tick_index(self, t_us: int) -> int:
         """Sample index of sensor time ``t_us`` (inverse of ``link.hil.sample_time_us``)."""
         return (int(t_us) * self.base_rate_hz + 500_000) // 1_000_000
@@ -104,24 +115,23 @@ class Scheduler:
 
     def due(self, t_us: int) -> list[str]:
         """Names of the tasks to run for the sample at ``t_us``, in priority order."""
-        k = self.tick_index(t_us)
+        k = (int(t_us) * self.base_rate_hz + 500_000) // 1_000_000     # tick_index, inline (every sample)
         if self.last_tick is not None and k <= self.last_tick:
             self.stale += 1
             return []
         self.last_tick = k
         out = []
-        for t in self.tasks:
-            n = self._every[t.name]
-            nxt = self._next[t.name]
+        nexts = self._next
+        for name, n, st in self._plan:
+            nxt = nexts[name]
             if nxt is None:                          # first sample: the first deadline at or after it
                 nxt = -(-k // n) * n
             if k >= nxt:
-                st = self.stats[t.name]
                 st.runs += 1
                 st.slips += (k - nxt) // n           # deadlines passed without a sample
-                out.append(t.name)
+                out.append(name)
                 nxt = (k // n + 1) * n
-            self._next[t.name] = nxt
+            nexts[name] = nxt
         return out
 
     def record(self, name: str, elapsed_us: float) -> bool:

@@ -40,6 +40,9 @@ EST_INVALID_RECENT_US = 2_000_000   # pre-arm: no invalid estimator sample withi
 FAULT_REPEAT_US = 10_000_000        # a second fault in the 12 Hz path within this long: land
 FAULT_TEXT_US = 1_000_000           # at most one fault STATUSTEXT per this long (the count goes on)
 DENIED, TEMP_REJECTED = Outcome.DENIED, Outcome.TEMPORARILY_REJECTED
+ActuatorCommand = hil.ActuatorCommand
+isfinite = math.isfinite
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 def _non_finite(*values) -> bool:
@@ -168,10 +171,13 @@ class Vehicle:
         last good command and counts a fault)."""
         o = self.output
         if o is None:
-            cmd = hil.ActuatorCommand(t_us, (0.0, 0.0, 0.0), 0.0, 0.0, False)
+            cmd = ActuatorCommand(t_us, _ZERO3, 0.0, 0.0, False)
         else:
-            cmd = hil.ActuatorCommand(t_us, o.swash, o.tail, o.throttle if self.armed else 0.0, self.armed)
-            if not all(math.isfinite(v) for v in (*cmd.swash, cmd.tail, cmd.throttle)):
+            armed = self.armed
+            sw, thr = o.swash, o.throttle if armed else 0.0
+            cmd = ActuatorCommand(t_us, sw, o.tail, thr, armed)
+            if not (len(sw) == 3 and isfinite(sw[0]) and isfinite(sw[1]) and isfinite(sw[2])
+                    and isfinite(o.tail) and isfinite(thr)):
                 self._fault("outputs", "non-finite servo command")
                 last = self.last_command
                 cmd = hil.ActuatorCommand(t_us, last.swash, last.tail, last.throttle if self.armed else 0.0,

@@ -50,6 +50,7 @@ ACCEL_MAX_M_S2 = 16.0 * GRAVITY_M_S2     # beyond the range of any MEMS accelero
 GPS_TIMEOUT_S = 1.5                      # no fix for this long: invalid, the next fix resets
 MAX_DT_S = 0.1                           # a gap in the IMU samples is bridged with at most this step
 HISTORY_MARGIN_S = 0.3                   # the ring keeps latency + this
+ACCEL_MAX_M_S2_SQ = ACCEL_MAX_M_S2 ** 2
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,7 +101,7 @@ class InertialNav:
     """See the module docstring.  ``pos_ne`` / ``vel_ne`` are None until the first fix and after a timeout."""
 
     def __init__(self, gains: InsGains | None = None):
-        self.gains = gains or InsGains()
+        self.gains = gains or InsGains()      # (a property: the ring's keep time follows it)
         self.t_us: int | None = None          # time of the current state (last propagation or reset)
         self.t_fix_us: int | None = None      # arrival time of the last accepted fix
         self.initialized = False
@@ -119,6 +120,15 @@ class InertialNav:
     # ------------------------------------------------------------------ configuration
     def configure(self, gains: InsGains) -> None:
         self.gains = gains
+
+    @property
+    def gains(self) -> InsGains:
+        return self._g
+
+    @gains.setter
+    def gains(self, gains: InsGains) -> None:
+        self._g = gains
+        self._keep_us = (max(gains.latency_s, 0.0) + HISTORY_MARGIN_S) * 1e6    # the ring's span (_push)
 
     # ------------------------------------------------------------------ outputs
     def valid_at(self, t_us: int) -> bool:
@@ -171,12 +181,30 @@ class InertialNav:
 
     def _accel(self, accel_b, quat) -> bool:
         """f_ned + g from this sample into ``a_ned``; False (a_ned kept) when either input is bad."""
-        f = _floats(accel_b, 3) if accel_b is not None else None
-        q = _floats(quat, 4) if quat is not None else None
-        if f is None or q is None or f[0] * f[0] + f[1] * f[1] + f[2] * f[2] > ACCEL_MAX_M_S2 ** 2:
+        # the per-sample case first: tuples of finite floats (the sample's and the estimate's), taken as they are
+        if type(accel_b) is tuple and type(quat) is tuple and len(accel_b) == 3 and len(quat) == 4:
+            fx, fy, fz = f = accel_b
+            x, y, z, w = quat
+            if not (type(fx) is float and type(fy) is float and type(fz) is float and type(x) is float
+                    and type(y) is float and type(z) is float and type(w) is float
+                    and fx - fx == 0.0 and fy - fy == 0.0 and fz - fz == 0.0
+                    and x - x == 0.0 and y - y == 0.0 and z - z == 0.0 and w - w == 0.0):
+                f = _floats(accel_b, 3)
+                q = _floats(quat, 4)
+                if f is None or q is None:
+                    self.skipped += 1
+                    return False
+                x, y, z, w = q
+        else:
+            f = _floats(accel_b, 3) if accel_b is not None else None
+            q = _floats(quat, 4) if quat is not None else None
+            if f is None or q is None:
+                self.skipped += 1
+                return False
+            x, y, z, w = q
+        if f[0] * f[0] + f[1] * f[1] + f[2] * f[2] > ACCEL_MAX_M_S2_SQ:
             self.skipped += 1
             return False
-        x, y, z, w = q
         n2 = x * x + y * y + z * z + w * w
         if n2 < 1e-12:
             self.skipped += 1
@@ -193,7 +221,7 @@ class InertialNav:
         t32 = 2.0 * (y * z - w * x) * s
         t33 = (w * w - x * x - y * y + z * z) * s
         fx, fy, fz = f
-        tau = self.gains.acc_tau_s
+        tau = self._g.acc_tau_s
         if tau > 0.0:
             if self._f_lp is None:
                 self._f_lp = f
@@ -209,9 +237,9 @@ class InertialNav:
 
     def _push(self) -> None:
         h = self.hist
-        h.append((self.t_us, self.p[0], self.p[1], self.v[0], self.v[1]))
-        keep_us = (max(self.gains.latency_s, 0.0) + HISTORY_MARGIN_S) * 1e6
-        while len(h) > 2 and self.t_us - h[0][0] > keep_us:
+        t, p, v, keep_us = self.t_us, self.p, self.v, self._keep_us
+        h.append((t, p[0], p[1], v[0], v[1]))
+        while len(h) > 2 and t - h[0][0] > keep_us:
             h.popleft()
 
     # ------------------------------------------------------------------ correction

@@ -23,6 +23,7 @@ from .modes import Mode, available_modes_monitor_msg, current_mode_msg, decode
 from .vehicle_port import VehicleSnapshot
 
 UINT16_MAX = 0xFFFF
+TWO_PI = 2.0 * math.pi
 INT16_MAX = 0x7FFF
 
 S = mavlink  # bit and enum names
@@ -31,7 +32,8 @@ S = mavlink  # bit and enum names
 def _i(v: float, lo: int, hi: int, nan: int = 0) -> int:
     if v is None or not math.isfinite(v):
         return nan
-    return max(lo, min(hi, int(round(v))))
+    r = int(round(v))
+    return lo if r < lo else hi if r > hi else r
 
 
 def boot_ms(s: VehicleSnapshot) -> int:
@@ -98,7 +100,7 @@ def attitude(s: VehicleSnapshot):
 
 
 def attitude_quaternion(s: VehicleSnapshot):
-    w, x, y, z = (float(v) for v in units.quat_to_mavlink(s.q_xyzw))
+    w, x, y, z = units.quat_to_mavlink_floats(s.q_xyzw)
     p, q, r = s.rates_b_rad_s
     return mavlink.MAVLink_attitude_quaternion_message(boot_ms(s), w, x, y, z, p, q, r, [0.0, 0.0, 0.0, 0.0])
 
@@ -116,7 +118,7 @@ def _rel_alt_m(s: VehicleSnapshot) -> float:
 def _hdg_cdeg(yaw_rad: float) -> int:
     if not math.isfinite(yaw_rad):
         return UINT16_MAX
-    return units.rad_to_cdeg(float(units.wrap_2pi(yaw_rad))) % 36000
+    return units.rad_to_cdeg(float(yaw_rad) % TWO_PI) % 36000          # units.wrap_2pi, as a float
 
 
 def global_position_int(s: VehicleSnapshot):
@@ -370,19 +372,23 @@ class StreamScheduler:
         out: dict[Hashable, list[int]] = {}
         if t_us < self.next_due_us():
             return out
-        self._next_due = None
+        soonest = math.inf                # every stream has its next deadline after this: next_due_us()
         for link_id, ls in self.links.items():
             msgs = []
+            next_us = ls.next_us
             for msg_id, iv in ls.interval_us.items():
                 if iv <= 0:
                     continue
-                nxt = ls.next_us.get(msg_id)
+                nxt = next_us.get(msg_id)
                 if nxt is None or t_us >= nxt:
                     msgs.append(msg_id)
                     if nxt is None or t_us - nxt >= iv:
-                        ls.next_us[msg_id] = t_us + iv
+                        nxt = next_us[msg_id] = t_us + iv
                     else:
-                        ls.next_us[msg_id] = nxt + iv
+                        nxt = next_us[msg_id] = nxt + iv
+                if nxt < soonest:
+                    soonest = nxt
             if msgs:
                 out[link_id] = msgs
+        self._next_due = soonest
         return out
