@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from link import units
 from link.mavlink import mavlink
 
+from .fast_pack import fast
 from .modes import Mode, available_modes_monitor_msg, current_mode_msg, decode
 from .vehicle_port import VehicleSnapshot
 
@@ -38,6 +39,19 @@ def _i(v: float, lo: int, hi: int, nan: int = 0) -> int:
 
 def boot_ms(s: VehicleSnapshot) -> int:
     return (s.t_us // 1000) & 0xFFFFFFFF
+
+
+# the messages streamed at 2 Hz and more: packed by .fast_pack (pymavlink's bytes)
+_ATTITUDE = fast(mavlink.MAVLink_attitude_message)
+_ATTITUDE_QUATERNION = fast(mavlink.MAVLink_attitude_quaternion_message)
+_GLOBAL_POSITION_INT = fast(mavlink.MAVLink_global_position_int_message)
+_LOCAL_POSITION_NED = fast(mavlink.MAVLink_local_position_ned_message)
+_GPS_RAW_INT = fast(mavlink.MAVLink_gps_raw_int_message)
+_VFR_HUD = fast(mavlink.MAVLink_vfr_hud_message)
+_SERVO_OUTPUT_RAW = fast(mavlink.MAVLink_servo_output_raw_message)
+_SCALED_IMU = fast(mavlink.MAVLink_scaled_imu_message)
+_SCALED_PRESSURE = fast(mavlink.MAVLink_scaled_pressure_message)
+_NAMED_VALUE_FLOAT = fast(mavlink.MAVLink_named_value_float_message)
 
 
 # -- builders ---------------------------------------------------------------------------------
@@ -96,13 +110,13 @@ def sys_status(s: VehicleSnapshot):
 
 def attitude(s: VehicleSnapshot):
     p, q, r = s.rates_b_rad_s
-    return mavlink.MAVLink_attitude_message(boot_ms(s), s.roll_rad, s.pitch_rad, s.yaw_rad, p, q, r)
+    return _ATTITUDE(boot_ms(s), s.roll_rad, s.pitch_rad, s.yaw_rad, p, q, r)
 
 
 def attitude_quaternion(s: VehicleSnapshot):
     w, x, y, z = units.quat_to_mavlink_floats(s.q_xyzw)
     p, q, r = s.rates_b_rad_s
-    return mavlink.MAVLink_attitude_quaternion_message(boot_ms(s), w, x, y, z, p, q, r, [0.0, 0.0, 0.0, 0.0])
+    return _ATTITUDE_QUATERNION(boot_ms(s), w, x, y, z, p, q, r, [0.0, 0.0, 0.0, 0.0])
 
 
 def _e7(deg: float) -> int:
@@ -127,7 +141,7 @@ def global_position_int(s: VehicleSnapshot):
     if not (math.isfinite(s.lat_deg) and math.isfinite(s.lon_deg)):
         return None
     vn, ve, vd = s.vel_ned_m_s
-    return mavlink.MAVLink_global_position_int_message(
+    return _GLOBAL_POSITION_INT(
         boot_ms(s), _e7(s.lat_deg), _e7(s.lon_deg), _i(s.alt_amsl_m * 1000, -2**31, 2**31 - 1),
         _i(_rel_alt_m(s) * 1000, -2**31, 2**31 - 1), _i(vn * 100, -32768, 32767), _i(ve * 100, -32768, 32767),
         _i(vd * 100, -32768, 32767), _hdg_cdeg(s.yaw_rad))
@@ -137,14 +151,14 @@ def local_position_ned(s: VehicleSnapshot):
     """LOCAL_POSITION_NED (from home), or None while there is no home: before the first fix it would be 0, 0."""
     if s.home_lat_deg is None:
         return None
-    return mavlink.MAVLink_local_position_ned_message(boot_ms(s), *s.pos_ned_m, *s.vel_ned_m_s)
+    return _LOCAL_POSITION_NED(boot_ms(s), *s.pos_ned_m, *s.vel_ned_m_s)
 
 
 def gps_raw_int(s: VehicleSnapshot):
     vn, ve, _ = s.gps_vel_ned_m_s
     speed = math.hypot(vn, ve)
     cog = _hdg_cdeg(math.atan2(ve, vn)) if speed > 0.1 else UINT16_MAX
-    return mavlink.MAVLink_gps_raw_int_message(
+    return _GPS_RAW_INT(
         s.t_us, s.gps_fix_type, _e7(s.gps_lat_deg), _e7(s.gps_lon_deg), _i(s.gps_alt_amsl_m * 1000, -2**31, 2**31 - 1),
         _i(s.gps_eph_m * 100, 0, UINT16_MAX - 1, UINT16_MAX), _i(s.gps_epv_m * 100, 0, UINT16_MAX - 1, UINT16_MAX),
         _i(speed * 100, 0, UINT16_MAX - 1, UINT16_MAX), cog, min(255, s.gps_satellites), 0, 0, 0, 0, 0, 0)
@@ -153,7 +167,7 @@ def gps_raw_int(s: VehicleSnapshot):
 def vfr_hud(s: VehicleSnapshot):
     vn, ve, vd = s.vel_ned_m_s
     heading = _hdg_cdeg(s.yaw_rad)
-    return mavlink.MAVLink_vfr_hud_message(s.airspeed_m_s, math.hypot(vn, ve),
+    return _VFR_HUD(s.airspeed_m_s, math.hypot(vn, ve),
                                            0 if heading == UINT16_MAX else heading // 100,
                                            _i(s.throttle_pct, 0, 100), s.alt_amsl_m, -vd)
 
@@ -183,7 +197,7 @@ def home_position(s: VehicleSnapshot):
 
 def servo_output_raw(s: VehicleSnapshot):
     ch = (list(s.servo_us) + [0] * 16)[:16]
-    return mavlink.MAVLink_servo_output_raw_message(s.t_us & 0xFFFFFFFF, 0, *[_i(c, 0, UINT16_MAX) for c in ch])
+    return _SERVO_OUTPUT_RAW(s.t_us & 0xFFFFFFFF, 0, *[_i(c, 0, UINT16_MAX) for c in ch])
 
 
 def scaled_imu(s: VehicleSnapshot):
@@ -191,17 +205,17 @@ def scaled_imu(s: VehicleSnapshot):
     gx, gy, gz = (_i(g * 1000, -32768, 32767) for g in s.gyro_b_rad_s)
     mx, my, mz = (_i(m * 1000, -32768, 32767) for m in s.mag_b_gauss)
     temp = _i(s.temperature_c * 100, -32768, 32767)
-    return mavlink.MAVLink_scaled_imu_message(boot_ms(s), ax, ay, az, gx, gy, gz, mx, my, mz, temp or 1)
+    return _SCALED_IMU(boot_ms(s), ax, ay, az, gx, gy, gz, mx, my, mz, temp or 1)
 
 
 def scaled_pressure(s: VehicleSnapshot):
     temp = _i(s.temperature_c * 100, -32768, 32767)
-    return mavlink.MAVLink_scaled_pressure_message(boot_ms(s), s.abs_pressure_hpa, s.diff_pressure_hpa, temp or 1, 0)
+    return _SCALED_PRESSURE(boot_ms(s), s.abs_pressure_hpa, s.diff_pressure_hpa, temp or 1, 0)
 
 
 def named_value_floats(s: VehicleSnapshot, names: Callable[[str], bool] | None = None) -> list:
     """One NAMED_VALUE_FLOAT per control variable (names cut to 10 characters), filtered by ``names``."""
-    return [mavlink.MAVLink_named_value_float_message(boot_ms(s), n.encode()[:10], float(v))
+    return [_NAMED_VALUE_FLOAT(boot_ms(s), n.encode()[:10], float(v))
             for n, v in s.control_vars if names is None or names(n)]
 
 
