@@ -72,7 +72,7 @@ class Reporter:
                       throttle_pct=100.0 * thr,
                       control_vars=tuple(telemetry_selection(o.telemetry, int(v.p["TLM_NVF_SEL"])).items()))
         failing = v.prearm_failure()
-        sched = v.scheduler.summary()
+        sched = v.scheduler.stats.values()
         return dict(
             kw, t_us=v.t_us, armed=v.armed, mode=g.mode,
             health=(Health.CRITICAL if v.armed and (g.gps_lost or v.gcs_lost_since)
@@ -81,8 +81,7 @@ class Reporter:
             estimator_ok=e is not None and v.est_invalid_since is None,
             prearm_ok=v.armed or failing is None,      # the checks are for arming; once armed they passed
             mission_complete=bool(g.mission_done and g.mission),
-            sched_slips=sum(t["slips"] for t in sched.values()),
-            sched_overruns=sum(t["overruns"] for t in sched.values()), core_faults=v.faults,
+            sched_slips=sum(t.slips for t in sched), sched_overruns=sum(t.overruns for t in sched), core_faults=v.faults,
             sim_state=v.truth, sim_state_t_us=v.truth_t_us)
 
     def status_line(self) -> str:

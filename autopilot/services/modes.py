@@ -14,6 +14,7 @@ as MAVLink says) or a sub mode in param3 (docs/mavlink.md, "Flight modes").
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from enum import IntEnum
@@ -88,6 +89,7 @@ BY_STANDARD: dict[int, Mode] = {m.standard_mode: m.mode for m in MODE_TABLE
                                 if m.standard_mode != mavlink.MAV_STANDARD_MODE_NON_STANDARD}
 
 
+@functools.lru_cache(maxsize=256)     # every telemetry tick asks (router, misc); a few values ever occur
 def decode(custom_mode: int) -> Mode | None:
     """The :class:`Mode` a PX4 custom_mode means, or None.
 
