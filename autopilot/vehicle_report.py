@@ -15,6 +15,11 @@ from autopilot.control.controller import telemetry_selection
 from autopilot.vehicle_types import FlightMode, Health, Landed
 from link import geo
 
+def _pwm(x: float) -> int:
+    """A servo command -1..1 as PWM microseconds (1000..2000)."""
+    return int(round(1500 + 500 * max(-1.0, min(1.0, x))))
+
+
 class Reporter:
     def __init__(self, vehicle):
         self.v = vehicle
@@ -38,51 +43,54 @@ class Reporter:
     def fields(self) -> dict:
         """Everything the telemetry streams report, now (the VehicleSnapshot fields, core-typed)."""
         v = self.v
-        g, e, s, gps = v.guidance, v.flown_attitude(), v.sensor, v.gps
-        kw = {}
-        if e is not None:
-            kw.update(roll_rad=e.euler_rad[0], pitch_rad=e.euler_rad[1], yaw_rad=e.euler_rad[2], q_xyzw=e.quat,
-                      rates_b_rad_s=e.rates_b_rad_s)
-        if s is not None:
-            kw.update(accel_b_m_s2=s.accel_b_m_s2, gyro_b_rad_s=s.gyro_b_rad_s, mag_b_gauss=s.mag_b_gauss,
-                      abs_pressure_hpa=s.abs_pressure_hpa, diff_pressure_hpa=s.diff_pressure_hpa,
-                      temperature_c=s.temperature_c,
-                      airspeed_m_s=math.sqrt(max(0.0, 2.0 * s.diff_pressure_hpa * 100.0 / 1.225)))
-        if gps is not None:
-            kw.update(gps_fix_type=gps.fix_type, gps_satellites=gps.satellites, gps_lat_deg=gps.lat_deg,
-                      gps_lon_deg=gps.lon_deg, gps_alt_amsl_m=gps.alt_m, gps_eph_m=gps.eph_m, gps_epv_m=gps.epv_m,
-                      gps_vel_ned_m_s=gps.vel_n_m_s, vel_ned_m_s=gps.vel_n_m_s)
-        if v.origin is not None:
-            # horizontal position/velocity: the INS (INS_ENABLE) or the GPS fix (the report's position
-            # source); altitude the barometer
-            n, ea = v.gps_ne or (0.0, 0.0)
-            lat, lon = (gps.lat_deg, gps.lon_deg) if v.gps_ne else v.origin[:2]
-            if v.gps_ne and v.ins_ok():
-                (n, ea), (vn, ve) = v.nav.ins.pos_ne, v.nav.ins.vel_ne
-                lat, lon = self._geodetic_of(n, ea)
-                kw["vel_ned_m_s"] = (vn, ve, gps.vel_n_m_s[2])
-            kw.update(lat_deg=lat, lon_deg=lon, alt_amsl_m=v.origin[2] + v.alt_m, pos_ned_m=(n, ea, -v.alt_m),
-                      home_lat_deg=v.origin[0], home_lon_deg=v.origin[1], home_alt_amsl_m=v.origin[2])
-        o = v.output
-        if o is not None:
-            pwm = lambda x: int(round(1500 + 500 * max(-1.0, min(1.0, x))))  # noqa: E731
-            thr = o.throttle if v.armed else 0.0
-            kw.update(servo_us=(pwm(o.swash[0]), pwm(o.swash[1]), int(round(1000 + 1000 * thr)), pwm(o.tail),
-                                0, pwm(o.swash[2]), 0, 0),
-                      throttle_pct=100.0 * thr,
-                      control_vars=tuple(telemetry_selection(o.telemetry, int(v.p["TLM_NVF_SEL"])).items()))
+        g, e, s, nav = v.guidance, v.flown_attitude(), v.sensor, v.nav
+        gps, origin, armed = nav.gps, nav.origin, v.armed
         failing = v.prearm_failure()
         sched = v.scheduler.stats.values()
-        return dict(
-            kw, t_us=v.t_us, armed=v.armed, mode=g.mode,
-            health=(Health.CRITICAL if v.armed and (g.gps_lost or v.gcs_lost_since)
-                    else Health.ACTIVE if v.armed else Health.STANDBY),
-            landed=self.landed(), gps_ok=v.gps_ok(),
-            estimator_ok=e is not None and v.est_invalid_since is None,
-            prearm_ok=v.armed or failing is None,      # the checks are for arming; once armed they passed
-            mission_complete=bool(g.mission_done and g.mission),
-            sched_slips=sum(t.slips for t in sched), sched_overruns=sum(t.overruns for t in sched), core_faults=v.faults,
-            sim_state=v.truth, sim_state_t_us=v.truth_t_us)
+        kw = {"t_us": v.t_us, "armed": armed, "mode": g.mode,
+              "health": (Health.CRITICAL if armed and (g.gps_lost or v.gcs_lost_since)
+                         else Health.ACTIVE if armed else Health.STANDBY),
+              "landed": self.landed(), "gps_ok": nav.gps_ok(),
+              "estimator_ok": e is not None and v.att.invalid_since is None,
+              "prearm_ok": armed or failing is None,      # the checks are for arming; once armed they passed
+              "mission_complete": bool(g.mission_done and g.mission),
+              "sched_slips": sum(t.slips for t in sched), "sched_overruns": sum(t.overruns for t in sched),
+              "core_faults": v.faults, "sim_state": v.truth, "sim_state_t_us": v.truth_t_us}
+        if e is not None:
+            roll, pitch, yaw = e.euler_rad
+            kw["roll_rad"], kw["pitch_rad"], kw["yaw_rad"] = roll, pitch, yaw
+            kw["q_xyzw"], kw["rates_b_rad_s"] = e.quat, e.rates_b_rad_s
+        if s is not None:
+            kw["accel_b_m_s2"], kw["gyro_b_rad_s"], kw["mag_b_gauss"] = s.accel_b_m_s2, s.gyro_b_rad_s, s.mag_b_gauss
+            kw["abs_pressure_hpa"], kw["diff_pressure_hpa"] = s.abs_pressure_hpa, s.diff_pressure_hpa
+            kw["temperature_c"] = s.temperature_c
+            kw["airspeed_m_s"] = math.sqrt(max(0.0, 2.0 * s.diff_pressure_hpa * 100.0 / 1.225))
+        if gps is not None:
+            kw["gps_fix_type"], kw["gps_satellites"] = gps.fix_type, gps.satellites
+            kw["gps_lat_deg"], kw["gps_lon_deg"], kw["gps_alt_amsl_m"] = gps.lat_deg, gps.lon_deg, gps.alt_m
+            kw["gps_eph_m"], kw["gps_epv_m"] = gps.eph_m, gps.epv_m
+            kw["gps_vel_ned_m_s"] = kw["vel_ned_m_s"] = gps.vel_n_m_s
+        if origin is not None:
+            # horizontal position/velocity: the INS (INS_ENABLE) or the GPS fix (the report's position
+            # source); altitude the barometer
+            gps_ne, alt = nav.gps_ne, nav.alt_m
+            n, ea = gps_ne or (0.0, 0.0)
+            lat, lon = (gps.lat_deg, gps.lon_deg) if gps_ne else origin[:2]
+            if gps_ne and nav.ins_ok():
+                ins = nav.ins
+                (n, ea), (vn, ve) = ins.pos_ne, ins.vel_ne
+                lat, lon = self._geodetic_of(n, ea)
+                kw["vel_ned_m_s"] = (vn, ve, gps.vel_n_m_s[2])
+            kw["lat_deg"], kw["lon_deg"], kw["alt_amsl_m"], kw["pos_ned_m"] = lat, lon, origin[2] + alt, (n, ea, -alt)
+            kw["home_lat_deg"], kw["home_lon_deg"], kw["home_alt_amsl_m"] = origin
+        o = v.output
+        if o is not None:
+            sw, thr = o.swash, o.throttle if armed else 0.0
+            kw["servo_us"] = (_pwm(sw[0]), _pwm(sw[1]), int(round(1000 + 1000 * thr)), _pwm(o.tail), 0, _pwm(sw[2]),
+                              0, 0)
+            kw["throttle_pct"] = 100.0 * thr
+            kw["control_vars"] = tuple(telemetry_selection(o.telemetry, int(v.p["TLM_NVF_SEL"])).items())
+        return kw
 
     def status_line(self) -> str:
         v = self.v
