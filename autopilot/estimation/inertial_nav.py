@@ -169,9 +169,9 @@ class InertialNav:
         self.t_us = t_us
         if not self.initialized:
             return good
-        an = self.a_ned[0] + self.b[0]
-        ae = self.a_ned[1] + self.b[1]
-        p, v = self.p, self.v
+        a, b, p, v = self.a_ned, self.b, self.p, self.v
+        an = a[0] + b[0]
+        ae = a[1] + b[1]
         p[0] += v[0] * dt + 0.5 * an * dt * dt
         p[1] += v[1] * dt + 0.5 * ae * dt * dt
         v[0] += an * dt
@@ -297,11 +297,17 @@ class InertialNav:
             self.b[i] = nb
         # carried forward from t - L to every younger ring entry and to now (linear propagation)
         h = self.hist
-        for j in range(len(h)):
-            tj, a, b_, c, d = h[j]
-            s = max(0.0, (tj - th) * 1e-6)
-            h[j] = (tj, a + dp[0] + dv[0] * s + 0.5 * db[0] * s * s, b_ + dp[1] + dv[1] * s + 0.5 * db[1] * s * s,
-                    c + dv[0] + db[0] * s, d + dv[1] + db[1] * s)
+        dp0, dp1, dv0, dv1, db0, db1 = dp[0], dp[1], dv[0], dv[1], db[0], db[1]
+        hb0, hb1 = 0.5 * db0, 0.5 * db1              # 0.5 * db * s * s evaluates as ((0.5 * db) * s) * s
+        moved = []
+        for tj, a, b_, c, d in h:
+            s = (tj - th) * 1e-6
+            if s < 0.0:
+                s = 0.0                              # max(0.0, s), as a test
+            moved.append((tj, a + dp0 + dv0 * s + hb0 * s * s, b_ + dp1 + dv1 * s + hb1 * s * s,
+                          c + dv0 + db0 * s, d + dv1 + db1 * s))
+        h.clear()
+        h.extend(moved)
         s = max(0.0, (self.t_us - th) * 1e-6)
         for i in (0, 1):
             self.p[i] += dp[i] + dv[i] * s + 0.5 * db[i] * s * s
