@@ -86,7 +86,7 @@ class Scheduler:
                                  f"{base_rate_hz} Hz")
         self.base_rate_hz = int(base_rate_hz)
         self.tasks = tuple(sorted(tasks, key=lambda t: (t.priority, t.name)))
-        self._by_name = {t.name: t for t in self.tasks}
+        self._budget_us = {t.name: t.budget_us for t in self.tasks}
         self._every = {t.name: self.base_rate_hz // int(t.rate_hz) for t in self.tasks}
         self._next = {t.name: None for t in self.tasks}    # tick index of the next deadline
         self.stats = {t.name: TaskStats() for t in self.tasks}
@@ -136,10 +136,11 @@ class Scheduler:
 
     def record(self, name: str, elapsed_us: float) -> bool:
         """Report a run's measured compute time; returns True if it overran its budget."""
-        st = self.stats[name]
-        st.last_us = int(elapsed_us)
-        st.max_us = max(st.max_us, st.last_us)
-        if elapsed_us > self._by_name[name].budget_us:
+        st = self._stats[name]
+        last = st.last_us = int(elapsed_us)
+        if last > st.max_us:
+            st.max_us = last
+        if elapsed_us > self._budget_us[name]:
             st.overruns += 1
             return True
         return False
