@@ -297,17 +297,11 @@ class InertialNav:
             self.b[i] = nb
         # carried forward from t - L to every younger ring entry and to now (linear propagation)
         h = self.hist
-        dp0, dp1, dv0, dv1, db0, db1 = dp[0], dp[1], dv[0], dv[1], db[0], db[1]
-        hb0, hb1 = 0.5 * db0, 0.5 * db1              # 0.5 * db * s * s evaluates as ((0.5 * db) * s) * s
-        moved = []
-        for tj, a, b_, c, d in h:
-            s = (tj - th) * 1e-6
-            if s < 0.0:
-                s = 0.0                              # max(0.0, s), as a test
-            moved.append((tj, a + dp0 + dv0 * s + hb0 * s * s, b_ + dp1 + dv1 * s + hb1 * s * s,
-                          c + dv0 + db0 * s, d + dv1 + db1 * s))
-        h.clear()
-        h.extend(moved)
+        for j in range(len(h)):
+            tj, a, b_, c, d = h[j]
+            s = max(0.0, (tj - th) * 1e-6)
+            h[j] = (tj, a + dp[0] + dv[0] * s + 0.5 * db[0] * s * s, b_ + dp[1] + dv[1] * s + 0.5 * db[1] * s * s,
+                    c + dv[0] + db[0] * s, d + dv[1] + db[1] * s)
         s = max(0.0, (self.t_us - th) * 1e-6)
         for i in (0, 1):
             self.p[i] += dp[i] + dv[i] * s + 0.5 * db[i] * s * s
