@@ -45,14 +45,13 @@ class Reporter:
         v = self.v
         g, e, s, nav = v.guidance, v.flown_attitude(), v.sensor, v.nav
         gps, origin, armed = nav.gps, nav.origin, v.armed
-        failing = v.prearm_failure()
         sched = v.scheduler.stats.values()
         kw = {"t_us": v.t_us, "armed": armed, "mode": g.mode,
               "health": (Health.CRITICAL if armed and (g.gps_lost or v.gcs_lost_since)
                          else Health.ACTIVE if armed else Health.STANDBY),
               "landed": self.landed(), "gps_ok": nav.gps_ok(),
               "estimator_ok": e is not None and v.att.invalid_since is None,
-              "prearm_ok": armed or failing is None,      # the checks are for arming; once armed they passed
+              "prearm_ok": armed or v.prearm_failure() is None,   # the checks are for arming; once armed they passed
               "mission_complete": bool(g.mission_done and g.mission),
               "sched_slips": sum(t.slips for t in sched), "sched_overruns": sum(t.overruns for t in sched),
               "core_faults": v.faults, "sim_state": v.truth, "sim_state_t_us": v.truth_t_us}
