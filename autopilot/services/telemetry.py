@@ -305,21 +305,15 @@ class StreamScheduler:
             self.default_hz.update(default_hz)
         self.links: dict[Hashable, _LinkStreams] = {}
         self._next_due: int | None = None        # earliest deadline on any link (None = work it out)
-        self._plan: list | None = None           # per link: (link_id, next_us, the (msg_id, interval) streamed)
-
-    def _changed(self) -> None:
-        """A link or a rate changed: the next deadline and the plan of due() are worked out again."""
-        self._next_due = None
-        self._plan = None
 
     def add_link(self, link_id: Hashable) -> None:
         if link_id not in self.links:
             self.links[link_id] = _LinkStreams({i: _interval_us(hz) for i, hz in self.default_hz.items()})
-            self._changed()
+            self._next_due = None
 
     def remove_link(self, link_id: Hashable) -> None:
         self.links.pop(link_id, None)
-        self._changed()
+        self._next_due = None
 
     def next_due_us(self) -> float:
         """The earliest time any stream is due on any link (-inf: now; inf: nothing is streamed).
@@ -342,7 +336,7 @@ class StreamScheduler:
         """A new default rate (from a parameter): applied to every link still at the old default."""
         old = _interval_us(self.default_hz.get(msg_id, 0.0))
         self.default_hz[msg_id] = hz
-        self._changed()
+        self._next_due = None
         new = _interval_us(hz)
         for ls in self.links.values():
             if msg_id not in ls.explicit and ls.interval_us.get(msg_id) == old:
@@ -361,7 +355,7 @@ class StreamScheduler:
         if msg_id not in self.default_hz:
             return False
         self.add_link(link_id)
-        self._changed()
+        self._next_due = None
         ls = self.links[link_id]
         if interval_us < 0:
             ls.interval_us[msg_id] = 0
@@ -376,7 +370,7 @@ class StreamScheduler:
     def request_data_stream(self, link_id: Hashable, stream_id: int, rate_hz: int, start: bool) -> None:
         """REQUEST_DATA_STREAM: a group at ``rate_hz`` (or stopped); explicitly set messages are left alone."""
         self.add_link(link_id)
-        self._changed()
+        self._next_due = None
         ls = self.links[link_id]
         if stream_id == S.MAV_DATA_STREAM_ALL:
             ids = [s.msg_id for s in STREAMS if s.data_stream is not None]
@@ -392,14 +386,13 @@ class StreamScheduler:
         out: dict[Hashable, list[int]] = {}
         if t_us < self.next_due_us():
             return out
-        plan = self._plan
-        if plan is None:
-            plan = self._plan = [(link_id, ls.next_us, [(i, iv) for i, iv in ls.interval_us.items() if iv > 0])
-                                 for link_id, ls in self.links.items()]
         soonest = math.inf                # every stream has its next deadline after this: next_due_us()
-        for link_id, next_us, streamed in plan:
+        for link_id, ls in self.links.items():
             msgs = []
-            for msg_id, iv in streamed:
+            next_us = ls.next_us
+            for msg_id, iv in ls.interval_us.items():
+                if iv <= 0:
+                    continue
                 nxt = next_us.get(msg_id)
                 if nxt is None or t_us >= nxt:
                     msgs.append(msg_id)
