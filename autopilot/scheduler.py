@@ -86,12 +86,23 @@ class Scheduler:
                                  f"{base_rate_hz} Hz")
         self.base_rate_hz = int(base_rate_hz)
         self.tasks = tuple(sorted(tasks, key=lambda t: (t.priority, t.name)))
-        self._by_name = {t.name: t for t in self.tasks}
+        self._budget_us = {t.name: t.budget_us for t in self.tasks}
         self._every = {t.name: self.base_rate_hz // int(t.rate_hz) for t in self.tasks}
         self._next = {t.name: None for t in self.tasks}    # tick index of the next deadline
         self.stats = {t.name: TaskStats() for t in self.tasks}
         self.last_tick: int | None = None
         self.stale = 0
+
+    @property
+    def stats(self) -> dict[str, TaskStats]:
+        return self._stats
+
+    @stats.setter
+    def stats(self, stats: dict[str, TaskStats]) -> None:
+        """The counts (a new rate table carries the old counts on): the per-sample table follows them."""
+        self._stats = stats
+        # per task, in priority order: (name, every n ticks, its stats), so that due() reads no dict but _next
+        self._plan = tuple((t.name, self._every[t.name], stats[t.name]) for t in self.tasks)
 
     def tick_index(self, t_us: int) -> int:
         """Sample index of sensor time ``t_us`` (inverse of ``link.hil.sample_time_us``)."""
@@ -104,32 +115,32 @@ class Scheduler:
 
     def due(self, t_us: int) -> list[str]:
         """Names of the tasks to run for the sample at ``t_us``, in priority order."""
-        k = self.tick_index(t_us)
+        k = (int(t_us) * self.base_rate_hz + 500_000) // 1_000_000     # tick_index, inline (every sample)
         if self.last_tick is not None and k <= self.last_tick:
             self.stale += 1
             return []
         self.last_tick = k
         out = []
-        for t in self.tasks:
-            n = self._every[t.name]
-            nxt = self._next[t.name]
+        nexts = self._next
+        for name, n, st in self._plan:
+            nxt = nexts[name]
             if nxt is None:                          # first sample: the first deadline at or after it
                 nxt = -(-k // n) * n
             if k >= nxt:
-                st = self.stats[t.name]
                 st.runs += 1
                 st.slips += (k - nxt) // n           # deadlines passed without a sample
-                out.append(t.name)
+                out.append(name)
                 nxt = (k // n + 1) * n
-            self._next[t.name] = nxt
+            nexts[name] = nxt
         return out
 
     def record(self, name: str, elapsed_us: float) -> bool:
         """Report a run's measured compute time; returns True if it overran its budget."""
-        st = self.stats[name]
-        st.last_us = int(elapsed_us)
-        st.max_us = max(st.max_us, st.last_us)
-        if elapsed_us > self._by_name[name].budget_us:
+        st = self._stats[name]
+        last = st.last_us = int(elapsed_us)
+        if last > st.max_us:
+            st.max_us = last
+        if elapsed_us > self._budget_us[name]:
             st.overruns += 1
             return True
         return False
