@@ -161,9 +161,13 @@ class Child:
             out.put((self.name, line.rstrip("\n")))
         out.put((self.name, None))
 
-    def stop(self, timeout_s: float = 5.0) -> int | None:
+    def terminate(self) -> None:
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGTERM)
+
+    def stop(self, timeout_s: float = 5.0) -> int | None:
+        if self.proc.poll() is None:
+            self.terminate()
             try:
                 self.proc.wait(timeout_s)
             except subprocess.TimeoutExpired:
@@ -268,6 +272,8 @@ def main(argv=None, prog="minirotor sitl") -> int:
     except KeyboardInterrupt:
         print("\nminirotor sitl: stopping", flush=True)
     finally:
+        for c in reversed(children):      # both told at once, then waited for: their exits overlap
+            c.terminate()
         for c in reversed(children):
             c.stop()
         for sock in held.values():

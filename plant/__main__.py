@@ -1,6 +1,6 @@
 """``python -m plant``: the plant process (see plant.process)."""
 import sys
 
-from plant.process import main
+from plant.process import exit_now, main
 
-sys.exit(main(sys.argv[1:], prog="python -m plant"))
+exit_now(main(sys.argv[1:], prog="python -m plant"))

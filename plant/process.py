@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+import os
 import select
 import signal
 import socket
@@ -136,6 +137,15 @@ def main(argv=None, prog: str = "minirotor plant") -> int:
           f"{c.duplicates} duplicates, {c.resent} re-sent, {c.malformed} malformed, "
           f"{c.unexpected} unexpected, {c.stale} stale datagrams", flush=True)
     return 0
+
+
+def exit_now(code: int) -> None:
+    """End the process with ``code`` once stdout and stderr are flushed, without the interpreter's
+    finalisation: with numba and the compiled kernels loaded that takes about 0.4 s of CPU, on the path
+    of every SITL's shutdown.  The plant has nothing else to write or close (its socket is closed)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def _open(port: int, inherit_fd: int | None, prog: str):
