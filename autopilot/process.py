@@ -3,7 +3,7 @@
 The I/O edge around :class:`autopilot.vehicle.Vehicle` (flight logic, reached
 through :class:`autopilot.services.vehicle_edge.VehicleEdge`) and
 :class:`autopilot.services.router.GroundServices` (ground-station protocols):
-one epoll loop over the plant socket and every ground-station socket.
+one selector loop over the plant socket and every ground-station socket.
 
 Time: the flight logic runs on the plant's sensor time only.  The wall clock
 is read here, at the edge, for what cannot be simulated: noticing a dead
@@ -12,7 +12,7 @@ plant, keeping HEARTBEATs going while it is dead, pacing the status line.
 from __future__ import annotations
 
 import argparse
-import select
+import selectors
 import signal
 import sys
 import time
@@ -50,7 +50,7 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
 
 
 class Autopilot:
-    """The epoll loop.  Owns sockets; delegates every decision to the vehicle and the services."""
+    """The selector loop.  Owns sockets; delegates every decision to the vehicle and the services."""
 
     def __init__(self, args):
         from autopilot.services.router import GroundServices
@@ -97,13 +97,11 @@ class Autopilot:
         self.links = {}
         self.tlog = TlogWriter(next_log_path(self.workdir / "logs"))
         self.log_codec = new_codec(self.system_id, 1)     # splits received datagrams into frames for the log
-        self.poller = select.epoll()          # level-triggered; fd -> (transport, socket), None: the plant
-        self.handlers: dict[int, tuple | None] = {}
-        self._fds: dict = {}                   # socket -> fd (a closed socket no longer knows its fd)
-        self.plant_fd = self._register(self.plant.sock, None)
+        self.sel = selectors.DefaultSelector()
+        self.sel.register(self.plant.sock, selectors.EVENT_READ, None)
         for t in self.transports:
             for s in t.sockets:
-                self._register(s, t)
+                self.sel.register(s, selectors.EVENT_READ, t)
             for link in t.links():
                 self._add_link(link)
         self.running = True
@@ -119,22 +117,6 @@ class Autopilot:
         self._gcs_spoke = False           # a ground station sent something since then
         self._first_sample_wall: float | None = None
         self._first_sample_us = 0
-
-    def _register(self, sock, transport) -> int:
-        fd = sock.fileno()
-        self.poller.register(fd, select.EPOLLIN)
-        self.handlers[fd] = None if transport is None else (transport, sock)
-        self._fds[sock] = fd
-        return fd
-
-    def _unregister(self, sock) -> None:
-        fd = self._fds.pop(sock, None)
-        if fd is not None:
-            self.handlers.pop(fd, None)
-            try:
-                self.poller.unregister(fd)
-            except OSError:                  # closed: the kernel has dropped it already
-                pass
 
     def _add_link(self, link) -> None:
         self.links[link.link_id] = link
@@ -219,13 +201,16 @@ class Autopilot:
         if self.vehicle.has_events():
             self.flush_vehicle_events(now_wall)
         # TCP: register new clients, forget closed ones
+        for s in getattr(transport, "accepted", ()):
+            self.sel.register(s, selectors.EVENT_READ, transport)
+            self._add_link(transport.clients[s])
         for s, link_id in getattr(transport, "closed", ()):
-            self._unregister(s)
+            try:
+                self.sel.unregister(s)
+            except (KeyError, ValueError):
+                pass
             self.links.pop(link_id, None)
             self.services.remove_link(link_id)
-        for s in getattr(transport, "accepted", ()):
-            self._register(s, transport)
-            self._add_link(transport.clients[s])
         if hasattr(transport, "accepted"):
             transport.accepted.clear()
             transport.closed.clear()
@@ -296,21 +281,19 @@ class Autopilot:
 
     def _loop(self) -> int:
         last_house = 0.0
-        poll, handlers, plant_fd = self.poller.poll, self.handlers, self.plant_fd
+        select = self.sel.select
         while self.running:
-            events = poll(HOUSEKEEPING_S)
+            events = select(HOUSEKEEPING_S)
             now = time.monotonic()
-            for fd, _ in events:
-                if fd == plant_fd:
+            for key, _ in events:
+                if key.data is None:
                     self.on_plant(self.plant.receive(now), now)
                     if self.plant.restarted:
                         self.plant_restarted(now)
                         break
                 else:
-                    handler = handlers.get(fd)      # None: closed by an earlier event of this batch
-                    if handler is not None:
-                        self._gcs_spoke = True
-                        self.on_gcs(*handler, now)
+                    self._gcs_spoke = True
+                    self.on_gcs(key.data, key.fileobj, now)
             self.flush(now if events else None)
             now = time.monotonic()
             if now - last_house >= HOUSEKEEPING_S:
@@ -321,8 +304,6 @@ class Autopilot:
         return self.exit_code
 
     def close_sockets(self) -> None:
-        if hasattr(self, "poller"):
-            self.poller.close()
         for t in self.transports:
             t.close()
         self.plant.close()

@@ -34,7 +34,6 @@ class PlantLink:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 21)
         self.sock.bind(("127.0.0.1", 0))
-        self.sock.connect(plant_addr)     # send() without a route lookup a datagram; only the plant's port is heard
         self.sock.setblocking(False)
         self.codec = new_codec(system_id, 1)
         self.wire = HilCodec(self.codec)     # struct codec for the HIL frames, pymavlink for the rest
@@ -59,7 +58,7 @@ class PlantLink:
 
     def _send(self, data: bytes) -> None:
         try:
-            self.sock.send(data)
+            self.sock.sendto(data, self.plant_addr)
         except (BlockingIOError, ConnectionRefusedError, OSError):
             pass   # plant not there (yet): the announce loop keeps trying
 
