@@ -14,7 +14,7 @@ lockstep as fast as the machine allows.  Figures over the hover window
   +-1.5 m;
 * attitude estimate RMS against truth at most 2 deg (worst axis).
 
-    python benchmarks/hover.py [--seeds 8] [--first-seed 1] [--out DIR]
+    python benchmarks/hover.py [--seeds 8] [--first-seed 1] [--out DIR] [--wind 0,0,0]
 """
 from __future__ import annotations
 
@@ -33,6 +33,7 @@ from gcs_tools.demo import report_flight  # noqa: E402
 from link.units import FT_M  # noqa: E402
 
 ALT_M = 30 * FT_M
+WIND = "3,270,1"         # the report flight's wind: 3 m/s from 270 deg, 1 m/s gusts
 LIMITS = {"own_p95_m": 1.0, "own_alt_max_m": 1.0, "truth_margin_m": 1.0, "truth_alt_max_m": 1.5, "att_rms_deg": 2.0}
 
 
@@ -107,9 +108,9 @@ def failures(f: dict) -> list[str]:
     return bad
 
 
-def fly(out: Path, seed: int) -> tuple[dict, dict]:
+def fly(out: Path, seed: int, wind: str = WIND) -> tuple[dict, dict]:
     with contextlib.redirect_stdout(io.StringIO()):
-        s = report_flight(out, speedup=0, seed=seed, sensors="report", wind="3,270,1", log=lambda *_: None,
+        s = report_flight(out, speedup=0, seed=seed, sensors="report", wind=wind, log=lambda *_: None,
                           start_timeout_s=120.0)
     return s, flight_figures(out, s)
 
@@ -119,13 +120,15 @@ def main() -> int:
     p.add_argument("--seeds", type=int, default=8)
     p.add_argument("--first-seed", type=int, default=1)
     p.add_argument("--out", default=None, help="keep each run's figures and tlog here")
+    p.add_argument("--wind", default=WIND, metavar="SPEED_M_S,FROM_DEG[,GUST_M_S]",
+                   help=f"wind (default {WIND}; 0,0,0 = calm air)")
     a = p.parse_args()
     base = Path(a.out) if a.out else Path(tempfile.mkdtemp(prefix="minirotor-hover-"))
     print(f"{'seed':>4} {'own95 m':>8} {'own alt m':>9} {'truth95 m':>9} {'GPS95 m':>8} {'true alt m':>10}"
           f" {'att deg':>7} {'wall s':>7}  verdict")
     met = 0
     for seed in range(a.first_seed, a.first_seed + a.seeds):
-        s, f = fly(base / f"seed{seed}", seed)
+        s, f = fly(base / f"seed{seed}", seed, a.wind)
         bad = failures(f)
         met += not bad
         print(f"{seed:>4} {f['own_p95_m']:>8.2f} {f['own_alt_max_m']:>9.2f} {f['truth_p95_m']:>9.2f}"
