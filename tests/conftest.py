@@ -45,6 +45,7 @@ def pytest_make_collect_report(collector):
 # other worker idles.  Measured with --durations; the rest keep their order.
 LONGEST_FIRST = (
     "missions/test_report_flight.py",
+    "missions/test_report_flight_calm.py",
     "campaign/test_campaign_runs.py",
     "clients/test_robustness.py",
     "gui/test_page.py",

@@ -10,7 +10,7 @@ on the ground, arms as soon as it may, takes off to 30 ft, and at 30 s is sent
 (DO_REPOSITION) 22 m north-east and 12 m up.  Kept, per simulated second: a
 digest of every byte the autopilot sent (HIL_ACTUATOR_CONTROLS to the plant,
 every telemetry frame on every link, every event), and at the end the
-helicopter's true state.  tests/vehicle/test_reference.py flies it with the
+helicopter's true state.  tests/vehicle/test_vehicle_reference.py flies it with the
 code of the day and compares: a change meant to be a speed-up only must give
 the same bytes.  Rewrite the file only when the autopilot's behaviour changes on
 purpose (a gain, a parameter default, a message; say so in the commit), never to
