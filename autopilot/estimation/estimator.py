@@ -39,6 +39,23 @@ def _vec3(v, nonzero: bool):
     return (x, y, z)
 
 
+def _floats3(g, a, m) -> bool:
+    """The common case of :func:`_vec3` for three tuples at once: 3 floats each, finite, ``a`` and ``m`` not zero."""
+    if not (len(g) == 3 and len(a) == 3 and len(m) == 3):
+        return False
+    g0, g1, g2 = g
+    a0, a1, a2 = a
+    m0, m1, m2 = m
+    F = float
+    if not (type(g0) is F and type(g1) is F and type(g2) is F and type(a0) is F and type(a1) is F
+            and type(a2) is F and type(m0) is F and type(m1) is F and type(m2) is F):
+        return False
+    ng = g0 * g0 + g1 * g1 + g2 * g2
+    na = a0 * a0 + a1 * a1 + a2 * a2
+    nm = m0 * m0 + m1 * m1 + m2 * m2
+    return (ng - ng == 0.0 and na - na == 0.0 and nm - nm == 0.0) and na >= 1e-24 and nm >= 1e-24
+
+
 def _finite_tuple(t):
     for v in t:
         if not (v - v == 0.0):
@@ -78,11 +95,13 @@ class Estimator:
             t = int(t_us)
         except (TypeError, ValueError, OverflowError):
             return self._invalid(self._last.t_us)
-        g = _vec3(gyro_b_rad_s, False)
-        a = _vec3(accel_b_m_s2, True)
-        m = _vec3(mag_b, True)
-        if g is None or a is None or m is None:
-            return self._invalid(t)
+        g, a, m = gyro_b_rad_s, accel_b_m_s2, mag_b
+        if not (type(g) is tuple and type(a) is tuple and type(m) is tuple and _floats3(g, a, m)):
+            g = _vec3(g, False)                  # anything but 3 tuples of 3 finite floats: checked one by one
+            a = _vec3(a, True)
+            m = _vec3(m, True)
+            if g is None or a is None or m is None:
+                return self._invalid(t)
         if self._t_us is None:
             dt = 1.0 / self.rate_hz
         else:

@@ -59,10 +59,22 @@ class GtcState(NamedTuple):
     gyro: tuple[float, float, float]        # prefiltered rates
     accel: tuple[float, float, float]
     mag: tuple[float, float, float]
+    # (phi, theta, cos phi, sin phi, cos theta) of l: eqs. (43)-(44), kept for eq. (46) and the output
+    tilt: tuple[float, float, float, float, float] | None = None
+
+
+def _tilt(l):
+    """(phi, theta, cos phi, sin phi, cos theta) of l by eqs. (43)-(44) (E9)."""
+    phi, theta = math.atan2(l[1], l[2]), math.asin(max(-1.0, min(1.0, -l[0])))
+    return phi, theta, math.cos(phi), math.sin(phi), math.cos(theta)
 
 
 def _compass(phi, theta, m):
-    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    return _compass_t(math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), m)
+
+
+def _compass_t(cf, sf, ct, st, m):
+    """Eq. (45) from the cosines and sines of phi and theta."""
     mxm = ct * m[0] + sf * st * m[1] + cf * st * m[2]          # eq. (13)
     mym = cf * m[1] - sf * m[2]
     return math.atan2(-mym, mxm)                               # eq. (45) = (15)
@@ -73,12 +85,12 @@ def gtc_init(p: GtcParams, gyro, accel, mag, reset=None) -> GtcState:
         q, _ = reset
         T = dcm_t(q)
         phi, theta, psi = euler_t(q)
-        return GtcState((T[2], T[5], T[8]), math.remainder(psi - p.declination_rad, TWO_PI), gyro, accel, mag)
+        l = (T[2], T[5], T[8])
+        return GtcState(l, math.remainder(psi - p.declination_rad, TWO_PI), gyro, accel, mag, _tilt(l))
     n = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
     l = (-accel[0] / n, -accel[1] / n, -accel[2] / n)            # (40), E13
-    theta = math.asin(max(-1.0, min(1.0, -l[0])))
-    phi = math.atan2(l[1], l[2])
-    return GtcState(l, _compass(phi, theta, mag), gyro, accel, mag)
+    tilt = _tilt(l)
+    return GtcState(l, _compass(tilt[0], tilt[1], mag), gyro, accel, mag, tilt)
 
 
 def gtc_step(p: GtcParams, s: GtcState, dt: float, gyro, accel, mag) -> GtcState:
@@ -101,9 +113,7 @@ def gtc_step(p: GtcParams, s: GtcState, dt: float, gyro, accel, mag) -> GtcState
     a = 1.0 - math.exp(-dt / p.tau_s)                           # alpha for this dt (same tau at any rate)
     pr, qr, rr = w
     l1, l2, l3 = s.l
-    # previous Euler angles for eq. (46)
-    theta_k = math.asin(max(-1.0, min(1.0, -l1)))
-    phi_k = math.atan2(l2, l3)
+    _, _, cf_k, sf_k, ct = s.tilt or _tilt(s.l)                # cos phi, sin phi, cos theta at step k, eq. (46)
     # (41) with E7: l^ = (I + dt M) l
     h1 = l1 + dt * (rr * l2 - qr * l3)
     h2 = l2 + dt * (-rr * l1 + pr * l3)
@@ -117,20 +127,18 @@ def gtc_step(p: GtcParams, s: GtcState, dt: float, gyro, accel, mag) -> GtcState
     n1, n2, n3 = n1 * k, n2 * k, n3 * k
     theta = math.asin(max(-1.0, min(1.0, -n1)))                # (43) with E9
     phi = math.atan2(n2, n3)                                   # (44) with E9
-    psi_m = _compass(phi, theta, m)                            # (45)
-    ct = math.cos(theta_k)
+    cf, sf, cth = math.cos(phi), math.sin(phi), math.cos(theta)
+    psi_m = _compass_t(cf, sf, cth, math.sin(theta), m)        # (45)
     if abs(ct) < 1e-6:
         ct = 1e-6 if ct >= 0.0 else -1e-6
-    psi_h = s.psi_mag + dt * (qr * math.sin(phi_k) + rr * math.cos(phi_k)) / ct     # (46) with E10
+    psi_h = s.psi_mag + dt * (qr * sf_k + rr * cf_k) / ct     # (46) with E10
     psi = psi_h + a * math.remainder(psi_m - psi_h, TWO_PI)   # (47) with E11
     psi = math.remainder(psi, TWO_PI)
-    return GtcState((n1, n2, n3), psi, w, f, m)
+    return GtcState((n1, n2, n3), psi, w, f, m, (phi, theta, cf, sf, cth))
 
 
 def gtc_output(p: GtcParams, s: GtcState):
-    l1, l2, l3 = s.l
-    theta = math.asin(max(-1.0, min(1.0, -l1)))
-    phi = math.atan2(l2, l3)
+    phi, theta, _, _, _ = s.tilt or _tilt(s.l)
     psi = math.remainder(s.psi_mag + p.declination_rad, TWO_PI)   # E12: true heading
     return euler_to_quat_t(phi, theta, psi), (phi, theta, psi), s.gyro, (0.0, 0.0, 0.0)
 
