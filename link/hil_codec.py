@@ -49,9 +49,37 @@ def _gps(t) -> hil.GpsSample:
                          t[4] / 100.0, t[5] / 100.0, (t[7] / 100.0, t[8] / 100.0, t[9] / 100.0), t[12])
 
 
-def _truth(t):
-    """SIM_STATE stays a pymavlink message: the autopilot forwards it to the ground stations as it came."""
-    return TRUTH(*t)
+class SimState:
+    """A SIM_STATE as read: its fields, and the pymavlink message built from them only when it is needed.
+
+    The autopilot forwards the plant's truth to the ground stations as it came,
+    at the SIM_STATE stream's rate (a few Hz); the plant sends it at 30 Hz.  So
+    the message (``MAVLink_sim_state_message(*fields)``, the object this codec
+    returned before) is built on the first ``message()`` or attribute read
+    (``m.lat``, ``m.pack(codec)``: the message's), once.
+    """
+
+    __slots__ = ("fields", "_msg")
+
+    def __init__(self, fields: tuple):
+        self.fields = fields           # in the payload's (ordered) field order, as TRUTH.unpacker gives them
+        self._msg = None
+
+    def get_type(self) -> str:
+        return SIM_STATE
+
+    def message(self) -> "mavlink.MAVLink_sim_state_message":
+        m = self._msg
+        if m is None:
+            m = self._msg = TRUTH(*self.fields)
+        return m
+
+    def __getattr__(self, name: str):
+        return getattr(self.message(), name)
+
+
+def _truth(t) -> SimState:
+    return SimState(t)
 
 
 def _actuators(t) -> hil.ActuatorCommand:
@@ -154,7 +182,8 @@ class HilCodec:
         """One datagram -> ``([(kind, object), ...], bad_count)``.
 
         The four HIL messages come back as ``link.hil`` samples (SIM_STATE as a
-        pymavlink message), however they were read; any other good message as
+        :class:`SimState`, or a pymavlink message when pymavlink read it: the
+        same fields and bytes), however they were read; any other good message as
         ``(msg.get_type(), msg)``.
         """
         out: list = []

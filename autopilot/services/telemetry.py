@@ -17,6 +17,7 @@ from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
 
 from link import units
+from link.hil_codec import SimState
 from link.mavlink import mavlink
 
 from .fast_pack import fast
@@ -228,7 +229,8 @@ def available_modes_monitor(s: VehicleSnapshot):
 
 
 def sim_state(s: VehicleSnapshot):
-    return s.sim_state
+    m = s.sim_state
+    return m.message() if type(m) is SimState else m
 
 
 # -- the stream table -----------------------------------------------------------------------------

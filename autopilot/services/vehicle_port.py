@@ -197,6 +197,6 @@ class VehicleSnapshot:
     control_vars: tuple[tuple[str, float], ...] = ()
     # mission progress (MISSION_CURRENT.mission_state, modes: in AUTO.MISSION)
     mission_state: int | None = None
-    # the last SIM_STATE from the plant (a pymavlink message), forwarded unchanged
+    # the last SIM_STATE from the plant (a link.hil_codec.SimState or a pymavlink message), forwarded unchanged
     sim_state: Any = field(default=None, compare=False)
     sim_state_t_us: int = 0                # the simulated time of that truth sample

@@ -67,6 +67,9 @@ def test_truth_bytes_equal_pymavlink_both_ways(t):
     (kind, got), = HilCodec(new_codec(1, 1)).parse(data)[0]
     want = parse_datagram(new_codec(1, 1), data)[0][0]
     assert kind == SIM_STATE and got.get_type() == "SIM_STATE"
+    assert got._msg is None                          # no pymavlink message built until one is asked for
+    assert got.message() is got.message()
+    assert [getattr(got.message(), f) for f in want.fieldnames] == [getattr(want, f) for f in want.fieldnames]
     assert [getattr(got, f) for f in want.fieldnames] == [getattr(want, f) for f in want.fieldnames]
     assert got.pack(new_codec(3, 1)) == want.pack(new_codec(3, 1))     # forwarded to a GCS unchanged
 

@@ -122,6 +122,16 @@ def test_builders_pack_and_carry_the_right_values():
     assert T.home_position(VehicleSnapshot()) is None and T.sim_state(VehicleSnapshot()) is None
 
 
+def test_sim_state_as_the_fast_codec_read_it_streams_as_the_message():
+    from link.hil_codec import SimState
+    fields = tuple(0.5 * i for i in range(21)) + (347251000, -866453000)
+    lazy = SimState(fields)
+    m = T.sim_state(dataclasses.replace(SNAP, sim_state=lazy))
+    assert type(m) is M.MAVLink_sim_state_message and m is lazy.message()
+    want = M.MAVLink_sim_state_message(*fields)
+    assert m.pack(new_codec(1, 1)) == want.pack(new_codec(1, 1))
+
+
 def test_defaults_snapshot_streams_without_errors(gs):
     gs.add_link("z")
     outs = gs.tick(0, VehicleSnapshot())
