@@ -12,7 +12,7 @@ import itertools
 import math
 import struct
 from dataclasses import dataclass
-from typing import Any, Hashable
+from typing import Any, Hashable, NamedTuple
 
 from link.mavlink import mavlink
 
@@ -38,12 +38,12 @@ ALL = _All()
 """Destination marker: send on every link (with the link's default address)."""
 
 
-@dataclass(frozen=True, slots=True)
-class Outgoing:
+class Outgoing(NamedTuple):
     """One message for the I/O adapter: pack ``msg`` with the link's codec and send it.
 
     ``addr`` is the transport address the request came from (a UDP source
     address, for example) or None for the link's default destination.
+    (A NamedTuple: several are made per telemetry tick, at half the cost of a frozen dataclass.)
     """
 
     link_id: Hashable
