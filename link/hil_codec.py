@@ -24,8 +24,10 @@ from link import hil, units
 from link.mavlink import mavlink, parse_datagram
 
 _HDR = struct.Struct("<BBBBBBBHB")
+_HDR_CRC = struct.Struct("<BBBBBBHB")      # the header after the magic byte: what the CRC covers
 _CRC = struct.Struct("<H")
 _MAGIC = 0xFD
+_MAGIC_BYTE = bytes((_MAGIC,))
 _HEADER_LEN = 10
 
 SENSOR = mavlink.MAVLink_hil_sensor_message
@@ -100,9 +102,8 @@ _DECODERS = {
 
 def frame(msg_id: int, crc_extra: int, payload: bytes, seq: int, system_id: int, component_id: int) -> bytes:
     """An unsigned MAVLink 2 frame around a payload whose trailing zeros are already cut."""
-    head = _HDR.pack(_MAGIC, len(payload), 0, 0, seq, system_id, component_id, msg_id & 0xFFFF, msg_id >> 16)
-    crc = mcrf4xx(_CRC_EXTRA[crc_extra], mcrf4xx(payload, mcrf4xx(head[1:], 0xFFFF)))
-    return head + payload + _CRC.pack(crc)
+    body = _HDR_CRC.pack(len(payload), 0, 0, seq, system_id, component_id, msg_id & 0xFFFF, msg_id >> 16) + payload
+    return _MAGIC_BYTE + body + _CRC.pack(mcrf4xx(_CRC_EXTRA[crc_extra], mcrf4xx(body, 0xFFFF)))
 
 
 _CRC_EXTRA = [bytes((i,)) for i in range(256)]
