@@ -91,10 +91,13 @@ class Estimator:
     # -- the contract -----------------------------------------------------------------------
     def update(self, t_us: int, gyro_b_rad_s, accel_b_m_s2, mag_b) -> AttitudeEstimate:
         """One IMU sample -> estimate.  accel = specific force (level at rest (0, 0, -9.81)); mag any unit."""
-        try:
-            t = int(t_us)
-        except (TypeError, ValueError, OverflowError):
-            return self._invalid(self._last.t_us)
+        if type(t_us) is int:
+            t = t_us
+        else:
+            try:
+                t = int(t_us)
+            except (TypeError, ValueError, OverflowError):
+                return self._invalid(self._last.t_us)
         g, a, m = gyro_b_rad_s, accel_b_m_s2, mag_b
         if not (type(g) is tuple and type(a) is tuple and type(m) is tuple and _floats3(g, a, m)):
             g = _vec3(g, False)                  # anything but 3 tuples of 3 finite floats: checked one by one

@@ -22,6 +22,7 @@ The gyro passes the report's 0.075 s lag first (Sec. IV.C); ``gyro_tau_s=0`` rem
 """
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -93,9 +94,16 @@ def gtc_init(p: GtcParams, gyro, accel, mag, reset=None) -> GtcState:
     return GtcState(l, _compass(tilt[0], tilt[1], mag), gyro, accel, mag, tilt)
 
 
+@functools.lru_cache(maxsize=16)
+def _gains(dt: float, gyro_tau_s: float, tau_s: float) -> tuple[float, float]:
+    """The gyro prefilter's gain and alpha for this dt (same tau at any rate); at a steady rate dt takes
+    one or two values, so they are worked out once."""
+    return lag_gain(dt, gyro_tau_s), 1.0 - math.exp(-dt / tau_s)
+
+
 def gtc_step(p: GtcParams, s: GtcState, dt: float, gyro, accel, mag) -> GtcState:
     """Pure step of eqs. (40)-(47) as corrected (E7-E13)."""
-    ag = lag_gain(dt, p.gyro_tau_s)
+    ag, a = _gains(dt, p.gyro_tau_s, p.tau_s)
     g0, g1, g2 = s.gyro
     w = (g0 + ag * (gyro[0] - g0), g1 + ag * (gyro[1] - g1), g2 + ag * (gyro[2] - g2))
     if p.accel_tau_s > 0.0:
@@ -110,7 +118,6 @@ def gtc_step(p: GtcParams, s: GtcState, dt: float, gyro, accel, mag) -> GtcState
         m = (sm[0] + am * (mag[0] - sm[0]), sm[1] + am * (mag[1] - sm[1]), sm[2] + am * (mag[2] - sm[2]))
     else:
         m = mag
-    a = 1.0 - math.exp(-dt / p.tau_s)                           # alpha for this dt (same tau at any rate)
     pr, qr, rr = w
     l1, l2, l3 = s.l
     _, _, cf_k, sf_k, ct = s.tilt or _tilt(s.l)                # cos phi, sin phi, cos theta at step k, eq. (46)
