@@ -40,9 +40,10 @@ _ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 HIL_SENSOR, HIL_GPS, SIM_STATE, HIL_ACTUATOR_CONTROLS = "HIL_SENSOR", "HIL_GPS", "SIM_STATE", "HIL_ACTUATOR_CONTROLS"
 
 
-def _sensor(t) -> hil.SensorSample:
-    return hil.SensorSample(t[0], (t[1], t[2], t[3]), (t[4], t[5], t[6]), (t[7], t[8], t[9]),
-                            t[10], t[11], t[12], t[13], t[14])
+def _sensor(t, _new=tuple.__new__, _cls=hil.SensorSample) -> hil.SensorSample:
+    # what the NamedTuple's own __new__ does, without its Python frame (120 a second)
+    return _new(_cls, (t[0], (t[1], t[2], t[3]), (t[4], t[5], t[6]), (t[7], t[8], t[9]),
+                       t[10], t[11], t[12], t[13], t[14]))
 
 
 def _gps(t) -> hil.GpsSample:
@@ -84,11 +85,11 @@ def _truth(t) -> SimState:
     return SimState(t)
 
 
-def _actuators(t) -> hil.ActuatorCommand:
-    # ordered fields: time_usec flags controls[16] mode
+def _actuators(t, _new=tuple.__new__, _cls=hil.ActuatorCommand) -> hil.ActuatorCommand:
+    # ordered fields: time_usec flags controls[16] mode (built as _sensor is)
     k = t[2:18]
-    return hil.ActuatorCommand(t[0], (k[hil.CH1], k[hil.CH2], k[hil.CH6]), k[hil.CH4_TAIL], k[hil.CH3_THROTTLE],
-                               bool(t[18] & _ARMED))
+    return _new(_cls, (t[0], (k[hil.CH1], k[hil.CH2], k[hil.CH6]), k[hil.CH4_TAIL], k[hil.CH3_THROTTLE],
+                       bool(t[18] & _ARMED)))
 
 
 # msg id -> (kind, CRC_EXTRA as one byte, payload struct, payload -> object)

@@ -45,7 +45,7 @@ def test_sensor_bytes_equal_pymavlink_both_ways(s, seq):
     assert fast.seq == (seq + 1) % 256
     (kind, got), = HilCodec(new_codec(1, 1)).parse(data)[0]
     want = hil.decode_sensor(parse_datagram(new_codec(1, 1), data)[0][0])
-    assert kind == HIL_SENSOR and got == want
+    assert kind == HIL_SENSOR and got == want and type(got) is hil.SensorSample and got.time_usec == want.t_us
 
 
 @settings(max_examples=60, deadline=None)
@@ -82,6 +82,7 @@ def test_actuator_bytes_equal_pymavlink_both_ways(c):
     assert data == pym(hil.encode_actuators(c), ref, 0)
     (kind, got), = HilCodec(new_codec(1, 25)).parse(data)[0]
     assert kind == HIL_ACTUATOR_CONTROLS and got == hil.decode_actuators(parse_datagram(new_codec(1, 25), data)[0][0])
+    assert type(got) is hil.ActuatorCommand
 
 
 def test_all_zero_payload_keeps_one_byte_like_pymavlink():
