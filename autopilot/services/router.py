@@ -249,11 +249,14 @@ class GroundServices:
         self._pending_out = []
         out = self._route(res)
         cache: dict[int, list] = {}
+        add = out.append
         for link_id, ids in self.streams.due(t_us).items():
             for msg_id in ids:
-                if msg_id not in cache:
-                    cache[msg_id] = self._build_stream(msg_id, s)
-                out += [Outgoing(link_id, m) for m in cache[msg_id]]
+                msgs = cache.get(msg_id)
+                if msgs is None:
+                    msgs = cache[msg_id] = self._build_stream(msg_id, s)
+                for m in msgs:
+                    add(Outgoing(link_id, m))
         for msg_id in HELD_BEAT:
             if msg_id in cache:
                 self._last_beat[msg_id] = cache[msg_id]
