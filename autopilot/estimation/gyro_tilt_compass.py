@@ -94,6 +94,9 @@ def gtc_init(p: GtcParams, gyro, accel, mag, reset=None) -> GtcState:
     return GtcState(l, _compass(tilt[0], tilt[1], mag), gyro, accel, mag, tilt)
 
 
+_new = tuple.__new__
+
+
 @functools.lru_cache(maxsize=16)
 def _gains(dt: float, gyro_tau_s: float, tau_s: float) -> tuple[float, float]:
     """The gyro prefilter's gain and alpha for this dt (same tau at any rate); at a steady rate dt takes
@@ -132,7 +135,8 @@ def gtc_step(p: GtcParams, s: GtcState, dt: float, gyro, accel, mag) -> GtcState
     n1, n2, n3 = a * t1 + (1.0 - a) * h1, a * t2 + (1.0 - a) * h2, a * t3 + (1.0 - a) * h3
     k = 1.0 / math.sqrt(n1 * n1 + n2 * n2 + n3 * n3)
     n1, n2, n3 = n1 * k, n2 * k, n3 * k
-    theta = math.asin(max(-1.0, min(1.0, -n1)))                # (43) with E9
+    x = -n1 if -n1 < 1.0 else 1.0                              # max(-1, min(1, -n1)), NaN included
+    theta = math.asin(x if x > -1.0 else -1.0)                # (43) with E9
     phi = math.atan2(n2, n3)                                   # (44) with E9
     cf, sf, cth = math.cos(phi), math.sin(phi), math.cos(theta)
     psi_m = _compass_t(cf, sf, cth, math.sin(theta), m)        # (45)
@@ -141,7 +145,7 @@ def gtc_step(p: GtcParams, s: GtcState, dt: float, gyro, accel, mag) -> GtcState
     psi_h = s.psi_mag + dt * (qr * sf_k + rr * cf_k) / ct     # (46) with E10
     psi = psi_h + a * math.remainder(psi_m - psi_h, TWO_PI)   # (47) with E11
     psi = math.remainder(psi, TWO_PI)
-    return GtcState((n1, n2, n3), psi, w, f, m, (phi, theta, cf, sf, cth))
+    return _new(GtcState, ((n1, n2, n3), psi, w, f, m, (phi, theta, cf, sf, cth)))   # GtcState(...), no frame
 
 
 def gtc_output(p: GtcParams, s: GtcState):
