@@ -24,8 +24,10 @@ from link import hil, units
 from link.mavlink import mavlink, parse_datagram
 
 _HDR = struct.Struct("<BBBBBBBHB")
+_HDR_CRC = struct.Struct("<BBBBBBHB")      # the header after the magic byte: what the CRC covers
 _CRC = struct.Struct("<H")
 _MAGIC = 0xFD
+_MAGIC_BYTE = bytes((_MAGIC,))
 _HEADER_LEN = 10
 
 SENSOR = mavlink.MAVLink_hil_sensor_message
@@ -38,9 +40,10 @@ _ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 HIL_SENSOR, HIL_GPS, SIM_STATE, HIL_ACTUATOR_CONTROLS = "HIL_SENSOR", "HIL_GPS", "SIM_STATE", "HIL_ACTUATOR_CONTROLS"
 
 
-def _sensor(t) -> hil.SensorSample:
-    return hil.SensorSample(t[0], (t[1], t[2], t[3]), (t[4], t[5], t[6]), (t[7], t[8], t[9]),
-                            t[10], t[11], t[12], t[13], t[14])
+def _sensor(t, _new=tuple.__new__, _cls=hil.SensorSample) -> hil.SensorSample:
+    # what the NamedTuple's own __new__ does, without its Python frame (120 a second)
+    return _new(_cls, (t[0], (t[1], t[2], t[3]), (t[4], t[5], t[6]), (t[7], t[8], t[9]),
+                       t[10], t[11], t[12], t[13], t[14]))
 
 
 def _gps(t) -> hil.GpsSample:
@@ -49,16 +52,44 @@ def _gps(t) -> hil.GpsSample:
                          t[4] / 100.0, t[5] / 100.0, (t[7] / 100.0, t[8] / 100.0, t[9] / 100.0), t[12])
 
 
-def _truth(t):
-    """SIM_STATE stays a pymavlink message: the autopilot forwards it to the ground stations as it came."""
-    return TRUTH(*t)
+class SimState:
+    """A SIM_STATE as read: its fields, and the pymavlink message built from them only when it is needed.
+
+    The autopilot forwards the plant's truth to the ground stations as it came,
+    at the SIM_STATE stream's rate (a few Hz); the plant sends it at 30 Hz.  So
+    the message (``MAVLink_sim_state_message(*fields)``, the object this codec
+    returned before) is built on the first ``message()`` or attribute read
+    (``m.lat``, ``m.pack(codec)``: the message's), once.
+    """
+
+    __slots__ = ("fields", "_msg")
+
+    def __init__(self, fields: tuple):
+        self.fields = fields           # in the payload's (ordered) field order, as TRUTH.unpacker gives them
+        self._msg = None
+
+    def get_type(self) -> str:
+        return SIM_STATE
+
+    def message(self) -> "mavlink.MAVLink_sim_state_message":
+        m = self._msg
+        if m is None:
+            m = self._msg = TRUTH(*self.fields)
+        return m
+
+    def __getattr__(self, name: str):
+        return getattr(self.message(), name)
 
 
-def _actuators(t) -> hil.ActuatorCommand:
-    # ordered fields: time_usec flags controls[16] mode
+def _truth(t) -> SimState:
+    return SimState(t)
+
+
+def _actuators(t, _new=tuple.__new__, _cls=hil.ActuatorCommand) -> hil.ActuatorCommand:
+    # ordered fields: time_usec flags controls[16] mode (built as _sensor is)
     k = t[2:18]
-    return hil.ActuatorCommand(t[0], (k[hil.CH1], k[hil.CH2], k[hil.CH6]), k[hil.CH4_TAIL], k[hil.CH3_THROTTLE],
-                               bool(t[18] & _ARMED))
+    return _new(_cls, (t[0], (k[hil.CH1], k[hil.CH2], k[hil.CH6]), k[hil.CH4_TAIL], k[hil.CH3_THROTTLE],
+                       bool(t[18] & _ARMED)))
 
 
 # msg id -> (kind, CRC_EXTRA as one byte, payload struct, payload -> object)
@@ -72,9 +103,8 @@ _DECODERS = {
 
 def frame(msg_id: int, crc_extra: int, payload: bytes, seq: int, system_id: int, component_id: int) -> bytes:
     """An unsigned MAVLink 2 frame around a payload whose trailing zeros are already cut."""
-    head = _HDR.pack(_MAGIC, len(payload), 0, 0, seq, system_id, component_id, msg_id & 0xFFFF, msg_id >> 16)
-    crc = mcrf4xx(_CRC_EXTRA[crc_extra], mcrf4xx(payload, mcrf4xx(head[1:], 0xFFFF)))
-    return head + payload + _CRC.pack(crc)
+    body = _HDR_CRC.pack(len(payload), 0, 0, seq, system_id, component_id, msg_id & 0xFFFF, msg_id >> 16) + payload
+    return _MAGIC_BYTE + body + _CRC.pack(mcrf4xx(_CRC_EXTRA[crc_extra], mcrf4xx(body, 0xFFFF)))
 
 
 _CRC_EXTRA = [bytes((i,)) for i in range(256)]
@@ -154,7 +184,8 @@ class HilCodec:
         """One datagram -> ``([(kind, object), ...], bad_count)``.
 
         The four HIL messages come back as ``link.hil`` samples (SIM_STATE as a
-        pymavlink message), however they were read; any other good message as
+        :class:`SimState`, or a pymavlink message when pymavlink read it: the
+        same fields and bytes), however they were read; any other good message as
         ``(msg.get_type(), msg)``.
         """
         out: list = []
