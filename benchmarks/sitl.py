@@ -88,15 +88,21 @@ def whole(tree: Path, short: float, long: float, runs: int) -> list[float]:
     return speeds
 
 
+def probe_for(tree: Path, wd: Path) -> Path:
+    """This harness's probe (benchmarks/sitl_stages.py); for another tree, copied beside it into ``wd``, not into it."""
+    if tree == ROOT:
+        return tree / "benchmarks" / "sitl_stages.py"
+    probe = wd / "probe" / "benchmarks" / "sitl_stages.py"
+    probe.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy(ROOT / "benchmarks" / "sitl_stages.py", probe)
+    return probe
+
+
 def stages(tree: Path, sim_s: float) -> tuple[dict, dict]:
     """Both processes with stage timers (benchmarks/sitl_stages.py probe); returns (autopilot, plant) figures."""
     with tempfile.TemporaryDirectory() as wd:
         wd = Path(wd)
-        probe = tree / "benchmarks" / "sitl_stages.py"
-        if tree != ROOT:        # this harness's probe on the other tree's code, copied beside it, not into it
-            probe = wd / "probe" / "benchmarks" / "sitl_stages.py"
-            probe.parent.mkdir(parents=True)
-            shutil.copy(ROOT / "benchmarks" / "sitl_stages.py", probe)
+        probe = probe_for(tree, wd)
         port = free_udp_port()
         plant = subprocess.Popen([sys.executable, str(probe), "plant", str(wd / "plant.json"), "--",
                                   "--plant-port", str(port), "--speedup", "0", *WORLD],
@@ -113,9 +119,9 @@ def stages(tree: Path, sim_s: float) -> tuple[dict, dict]:
 
 
 def floor(tree: Path, sim_s: float) -> dict:
-    probe = tree / "benchmarks" / "sitl_stages.py"
-    out = subprocess.run([sys.executable, str(probe), str(sim_s)], cwd=tree, env=env(tree), capture_output=True,
-                         text=True, timeout=sim_s * 10 + 120, check=True)
+    with tempfile.TemporaryDirectory() as wd:
+        out = subprocess.run([sys.executable, str(probe_for(tree, Path(wd))), str(sim_s)], cwd=tree, env=env(tree),
+                             capture_output=True, text=True, timeout=sim_s * 10 + 120, check=True)
     return json.loads(out.stdout)
 
 
