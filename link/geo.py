@@ -14,10 +14,9 @@ import numpy as np
 import pymap3d
 from pygeomag import GeoMag
 
-WMM_EPOCH_YEAR = 2026.0
+from link.defaults import DEFAULT_HOME  # noqa: F401  the report's flight-test field, re-exported
 
-# The report's flight-test field: Dublin Park, Madison, AL; nose at -142 deg (Sec. VI.F).
-DEFAULT_HOME = (34.7107, -86.7505, 210.0, -142.0)   # lat deg, lon deg, alt m AMSL, heading deg
+WMM_EPOCH_YEAR = 2026.0
 
 
 @lru_cache(maxsize=1)

@@ -54,9 +54,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from link import units
+from link.defaults import DEFAULT_RATE_HZ  # noqa: F401  HIL_SENSOR rate, re-exported; the 12 Hz and 4 Hz loops divide it
 from link.mavlink import mavlink
 
-DEFAULT_RATE_HZ = 120            # HIL_SENSOR rate; the 12 Hz and 4 Hz loops divide it
 DEFAULT_LATENCY_SAMPLES = 4        # also the pipeline depth: 4 keeps both processes busy (x40 vs x30 at 2)
 DEFAULT_GPS_RATE_HZ = 5
 DEFAULT_TRUTH_RATE_HZ = 30

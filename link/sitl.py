@@ -22,8 +22,7 @@ import sys
 import threading
 import time
 
-from link.geo import DEFAULT_HOME
-from link.hil import DEFAULT_RATE_HZ
+from link.defaults import DEFAULT_HOME, DEFAULT_RATE_HZ
 
 REBOOT_EXIT_CODE = 75          # the autopilot's exit code for PREFLIGHT_REBOOT_SHUTDOWN param1 = 1: start it again
 

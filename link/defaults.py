@@ -1,0 +1,9 @@
+"""The SITL's defaults that the supervisor needs before it starts anything (no numpy, no pymavlink).
+
+``link.geo`` and ``link.hil`` re-export them; ``link.sitl`` imports them from here, so a SITL start
+does not pay 0.3 s of imports before either process runs.
+"""
+# The report's flight-test field: Dublin Park, Madison, AL; nose at -142 deg (Sec. VI.F).
+DEFAULT_HOME = (34.7107, -86.7505, 210.0, -142.0)   # lat deg, lon deg, alt m AMSL, heading deg
+
+DEFAULT_RATE_HZ = 120            # HIL_SENSOR rate; the 12 Hz and 4 Hz loops divide it
