@@ -22,7 +22,7 @@ import sys
 import threading
 import time
 
-from link.defaults import DEFAULT_HOME, DEFAULT_RATE_HZ
+from link.defaults import DEFAULT_HOME, DEFAULT_RATE_HZ, udp_port
 
 REBOOT_EXIT_CODE = 75          # the autopilot's exit code for PREFLIGHT_REBOOT_SHUTDOWN param1 = 1: start it again
 
@@ -36,7 +36,7 @@ def ports(instance: int) -> dict:
 def add_common_options(p: argparse.ArgumentParser) -> None:
     """Options shared by sitl and its children (interfaces.md section 6)."""
     p.add_argument("--instance", type=int, default=0, help="port block and system id 1+N (default 0)")
-    p.add_argument("--plant-port", type=int, default=None, help="plant HIL UDP port (default 4560+N)")
+    p.add_argument("--plant-port", type=udp_port, default=None, help="plant HIL UDP port (default 4560+N)")
     p.add_argument("--speedup", type=float, default=1.0,
                    help="lockstep paced to X times real time; 0 = as fast as the machine allows (default 1)")
     p.add_argument("--free-running", action="store_true", help="no lockstep: the plant runs on the wall clock x speed-up")

@@ -31,6 +31,7 @@ import time
 from typing import TYPE_CHECKING
 
 from link import geo, hil
+from link.defaults import udp_port
 
 if TYPE_CHECKING:
     from plant.lockstep import HilServer
@@ -58,7 +59,7 @@ def _home(text: str):
 def build_parser(prog: str) -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog=prog, description="T-Rex 600 class helicopter simulator: MAVLink HIL server on UDP.")
     ap.add_argument("--instance", type=int, default=0, help="port block N: HIL port 4560+N, system id 1+N")
-    ap.add_argument("--plant-port", type=int, default=None, help="UDP port to bind on 127.0.0.1 (default 4560+N)")
+    ap.add_argument("--plant-port", type=udp_port, default=None, help="UDP port to bind on 127.0.0.1 (default 4560+N)")
     ap.add_argument("--seed", type=int, default=0, help="every random source derives from it")
     ap.add_argument("--sensors", choices=("ideal", "typical", "report"), default="typical")
     ap.add_argument("--wind", type=_wind, default=(0.0, 0.0, 0.0), metavar="SPEED,FROM_DEG[,GUST]")

@@ -94,6 +94,16 @@ def test_port_in_use_is_one_clear_line(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize("prog", [["link.cli", "sitl"], ["plant"], ["autopilot"]])
+@pytest.mark.parametrize("port", ["0", "65536", "x"])
+def test_a_plant_port_outside_1_to_65535_is_refused_before_anything_starts(prog, port, tmp_path):
+    """Port 0 used to bind an ephemeral port that the autopilot was never told: the SITL waited for ever."""
+    r = subprocess.run([sys.executable, "-m", *prog, "--plant-port", port], capture_output=True, text=True,
+                       timeout=30, cwd=tmp_path, env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
+    assert r.returncode == 2
+    assert "--plant-port" in r.stderr and "Traceback" not in r.stderr
+
+
 def test_every_link_is_logged_to_a_tlog_that_pymavlink_reads():
     with sitl(speedup=0, seed=6, keep_workdir=True) as v:
         v.param_get("EST_TYPE")                     # a request in, a reply out
