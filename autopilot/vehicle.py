@@ -72,7 +72,7 @@ class Vehicle:
         self.faults = 0                               # exceptions / non-finite values caught in the 120 Hz path
         self._fault_us: int | None = None             # the last fault in the 12 Hz guidance path
         self._fault_text_us: int | None = None
-        self.last_command = hil.ActuatorCommand(0, (0.0, 0.0, 0.0), 0.0, 0.0, False)
+        self.last_command = ActuatorCommand(0, _ZERO3, 0.0, 0.0, False)
         self.sensor: hil.SensorSample | None = None
         self.nav = Navigation(self)
         self.armed = False
@@ -180,8 +180,7 @@ class Vehicle:
                     and isfinite(o.tail) and isfinite(thr)):
                 self._fault("outputs", "non-finite servo command")
                 last = self.last_command
-                cmd = hil.ActuatorCommand(t_us, last.swash, last.tail, last.throttle if self.armed else 0.0,
-                                          self.armed)
+                cmd = ActuatorCommand(t_us, last.swash, last.tail, last.throttle if armed else 0.0, armed)
         self.last_command = cmd
         return cmd
 
