@@ -20,7 +20,13 @@ truth, interpolated, misses the hover's 1.5 Hz attitude motion by about 2 deg RM
 (:func:`gcs_tools.plots.attitude_error`).
 
 The simulator runs in lockstep at ``--speedup`` on free 127.0.0.1 ports and
-every process it started is ended by PID (:mod:`gcs_tools.testing`).  With
+every process it started is ended by PID (:mod:`gcs_tools.testing`).  At
+``--speedup 0`` the script paces it (``--gcs-lockstep``, :mod:`gcs_tools.lockstep`,
+in steps of ``LOCKSTEP_S``): unpaced, the simulator runs ahead of the script's
+reader, which has the 60 Hz ATTITUDE and 30 Hz SIM_STATE to parse (about 400
+frames per simulated second), so under load a command's COMMAND_ACK queues
+behind a second of telemetry or more.  Paced, it runs as fast as the machine and
+the reader allow, and the same seed flies the same flight bit for bit at any load.  With
 ``--connect URL`` the same flight is flown on a vehicle that is already running.
 """
 from __future__ import annotations
@@ -47,6 +53,7 @@ SETTLE_S = 10.0            # after arrival, before the hover window opens
 HEADING_DEG = -142.0       # the report's desired heading psi_DES
 TRUTH_HZ = hil.DEFAULT_TRUTH_RATE_HZ     # SIM_STATE as often as the plant sends it (30 Hz)
 ATTITUDE_HZ = 60.0                       # the fastest telemetry rate: every other 120 Hz sample
+LOCKSTEP_S = 0.25          # the script lockstep's step at --speedup 0 (a 100-frame burst per step)
 
 
 def target_from_home(home: Home) -> Home:
@@ -143,8 +150,11 @@ def report_flight(out: Path, speedup: float = 20.0, seed: int = 1, sensors: str 
             with Vehicle.connect(connect, timeout_s=start_timeout_s, tlog=tlog) as v:
                 fly_report_flight(v, hover_s, log, phases)
         else:
+            paced = speedup == 0
             with sitl(speedup=speedup, seed=seed, sensors=sensors, wind=wind, tlog=tlog,
-                      start_timeout_s=start_timeout_s) as v:
+                      start_timeout_s=start_timeout_s, extra_args=["--gcs-lockstep"] if paced else ()) as v:
+                if paced:
+                    v.lockstep(LOCKSTEP_S)
                 fly_report_flight(v, hover_s, log, phases)
     except NoVehicle:
         raise
@@ -179,7 +189,8 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
                         description=__doc__.split("\n\n")[1])
     sp.add_argument("--out", required=True, metavar="DIR", help="where the tlog, figures and summary go")
     sp.add_argument("--speedup", type=float, default=20.0,
-                    help="lockstep speed-up of the simulator (default 20; 0 = as fast as possible)")
+                    help="lockstep speed-up of the simulator (default 20; 0 = as fast as possible, paced by "
+                         "the script)")
     sp.add_argument("--seed", type=int, default=1, help="simulator seed (default 1)")
     sp.add_argument("--sensors", default="typical", choices=["ideal", "typical", "report"],
                     help="sensor noise profile (default typical)")
