@@ -25,9 +25,11 @@ from plant.params import (G_M_S2, SENSOR_PROFILES, TREX600, TURB_LENGTH_M, TURB_
                           HeliParams)
 from plant.sensors import ALL_FIELDS, Gps, Imu, NoiseBlock
 
-GROUND_ZONE_D = -0.6           # CG deeper than this (NED d, m): the skids are evaluated
+GROUND_ZONE_D = dyn.GROUND_ZONE_D       # CG deeper than this (NED d, m): the skids are evaluated
 MAX_DT_S = 1.0 / 100.0          # integration step bound: 120 Hz -> 1 RK4 step, 200 Hz -> 1, 50 Hz -> 2
 _U = [[float(v) for v in row] for row in swashplate.UNMIX]   # the shared CCPM geometry, as floats
+_OUT_R, _OUT_PT, _PT_W, _OUT_VMAX = dyn.OUT_R, dyn.OUT_PT, dyn.PT_W, dyn.OUT_VMAX
+_OUT_COUNT = dyn.OUT_VMAX + 1
 
 
 def unmix_fast(ch1: float, ch2: float, ch6: float) -> tuple[float, float, float]:
@@ -53,6 +55,9 @@ class Helicopter:
         self.gps_rate_hz = float(gps_rate_hz if gps_rate_hz is not None else
                                  (self.profile.gps_rate_hz or DEFAULT_GPS_RATE_HZ))
         self.f = dyn.make_derivative(P)
+        self._skids = self.f.skids.copy()          # the skid points and their anchors, as the kernels read them
+        self._out = np.zeros(dyn.OUT_N)            # the kernels' output (dyn.OUT_*)
+        self._cos_crash_tilt = math.cos(P.CRASH_TILT_RAD)
         ss = np.random.SeedSequence(int(seed))
         rng_turb, rng_imu, rng_gps, rng_gov = (np.random.default_rng(c) for c in ss.spawn(4))
         lat0, lon0, alt0, _ = self.home
@@ -102,6 +107,7 @@ class Helicopter:
         self.psi = 0.0
         self.turb = [0.0, 0.0, 0.0]
         self.anchors = None
+        self._skids[:, 3] = 0.0
         self._n_contact = 0
         self.on_ground = False
         self._update_contacts(first=True)
@@ -177,28 +183,74 @@ class Helicopter:
 
     # ------------------------------------------------------------------ step
     def _update_contacts(self, first=False):
-        """Skid anchors, on_ground, and crash detection (impact, tip-over, blade strike)."""
-        P = self.P
+        """Skid anchors, on_ground, and crash detection (impact, tip-over, blade strike), at the state now."""
         if self.s[2] <= GROUND_ZONE_D:
-            self.anchors = None
-            self._n_contact = 0
-            self.on_ground = False
+            self._no_contacts()
             return
-        anchors, vsink, count = dyn.contact_update(self.s, self.anchors, P)
-        R = dyn.rot_body_to_ned(*self.s[6:10])
+        sk = self._skids
+        for i, a in enumerate(self.anchors or (None,) * 4):       # the kernel reads the anchors from the array
+            if a is None:
+                sk[i, 3] = 0.0
+            else:
+                sk[i, 3:] = (1.0, a[0], a[1])
+        o = self._out
+        dyn._contacts(np.array(self.s, dtype=float), sk, self.f.c, o)
+        self._contacts_done(o.tolist(), first)
+
+    def _no_contacts(self):
+        self.anchors = None
+        self._n_contact = 0
+        self.on_ground = False
+        self._skids[:, 3] = 0.0
+
+    def _contacts_done(self, o: list, first: bool):
+        """:func:`plant.dynamics.contact_update` finished from the kernel's output ``o`` (see ``dyn.OUT_*``): the
+        bristles slide (``math.hypot``, CPython's), then the crash checks.  ``self._skids`` follows the anchors
+        (a row is written when its anchor changes)."""
+        P = self.P
+        old = self.anchors
+        sk = self._skids
+        anchors = [None, None, None, None]
+        newly = False
+        for i in range(4):
+            b = _OUT_PT + _PT_W * i
+            a0 = old[i] if old is not None else None
+            if not o[b]:
+                if a0 is not None:
+                    sk[i, 3] = 0.0
+                continue
+            pn, pe, dn, de, lim = o[b + 2:b + 7]
+            if a0 is None:
+                anc = (pn, pe)
+                newly = True
+            else:
+                anc = a0
+            dist = math.hypot(dn, de)
+            if dist > lim:
+                k = lim / dist
+                anc = (pn - dn * k, pe - de * k)
+            anchors[i] = anc
+            if anc is not a0:
+                sk[i, 3] = 1.0
+                sk[i, 4] = anc[0]
+                sk[i, 5] = anc[1]
+        count = int(o[_OUT_COUNT])
         if not first and not self.crashed:
-            newly = any(a is not None and (self.anchors is None or self.anchors[i] is None)
-                        for i, a in enumerate(anchors))
+            r6, r7, r8 = o[_OUT_R + 6:_OUT_R + 9]
+            vsink = o[_OUT_VMAX]
             if newly and vsink > P.CRASH_V_M_S:
                 self._crash(f"hard impact {vsink:.1f} m/s")
-            elif count and R[8] < math.cos(P.CRASH_TILT_RAD):
-                tilt = math.degrees(math.acos(max(-1.0, min(1.0, R[8]))))
+            elif count and r8 < self._cos_crash_tilt:
+                tilt = math.degrees(math.acos(max(-1.0, min(1.0, r8))))
                 self._crash(f"tipped over ({tilt:.0f} deg)")
             elif self.s[16] > 0.3 * P.MR_OMEGA_NOM:
-                d_hub = self.s[2] - P.MR_H_M * R[8]
-                if d_hub + P.MR_R_M * math.sqrt(R[6] ** 2 + R[7] ** 2) > 0.0:
+                d_hub = self.s[2] - P.MR_H_M * r8
+                if d_hub + P.MR_R_M * math.sqrt(r6 ** 2 + r7 ** 2) > 0.0:
                     self._crash("main rotor struck the ground")
-        self.anchors = anchors if count else None
+        if count:
+            self.anchors = anchors
+        else:
+            self.anchors = None
         self._n_contact = count
         self.on_ground = count >= 3
 
@@ -299,20 +351,26 @@ class Helicopter:
             u_col, u_lon, u_lat = unmix_fast(lk[0], lk[1], lk[2])
             u = (col_mid + col_half * u_col, -k_cyc * u_lon, k_cyc * u_lat, tr_mid + tr_half * lk[3], q_eng,
                  wn, we, wd, rho)
-            s = s0
-            f = self.f
-            rk4 = dyn.rk4_step
+            rk4 = dyn._rk4_contact
+            sk, c, o = self._skids, self.f.c, self._out
             h = dt / self.n_sub
             for _ in range(self.n_sub):
-                if s[2] > GROUND_ZONE_D:
-                    s = rk4(f, s, u, self.anchors or [None] * 4, h)
-                    self.s = s
-                    self._update_contacts()
+                if self.s[2] > GROUND_ZONE_D:
+                    # RK4 with the skids, then their contacts (the anchors are in sk, see _contacts_done)
+                    ol = rk4(tuple(self.s), u, True, sk, c, h, True, o).tolist()
+                    self.s = ol[:19]
+                    if ol[_OUT_COUNT] < 0.0:
+                        self._no_contacts()
+                    else:
+                        self._contacts_done(ol, False)
                 else:
-                    s = rk4(f, s, u, None, h)
-                    self.s = s
+                    ol = rk4(tuple(self.s), u, False, sk, c, h, False, o).tolist()
+                    self.s = ol[:19]
                     if self.anchors is not None:
                         self._update_contacts()
+            R = ol[_OUT_R:_OUT_R + 9]
+        else:
+            R = dyn.rot_body_to_ned(*self.s[6:10])
         s = self.s
         self.k = k = self.k + 1
         self.t_us = t_us = int(round(k * 1_000_000 / rate_hz))          # link.hil.sample_time_us
@@ -322,7 +380,6 @@ class Helicopter:
         fn = (vn - s0[3]) / dt
         fe = (ve - s0[4]) / dt
         fd = (vd - s0[5]) / dt - g
-        R = dyn.rot_body_to_ned(qx, qy, qz, qw)
         r0, r1, r2, r3, r4, r5, r6, r7, r8 = R
         f_b = (r0 * fn + r3 * fe + r6 * fd, r1 * fn + r4 * fe + r7 * fd, r2 * fn + r5 * fe + r8 * fd)
         w_b = (p, q, r)

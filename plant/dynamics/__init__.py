@@ -111,6 +111,7 @@ def quat_from_euler(roll, pitch, yaw):
 _CONSTANTS = ("inv_m ixx iyy izz g R A kT kQ0 kB3 kB2 kappa ge_R4 ge_zmax ge_zmin ge_exp cchi schi k_bell k_hil "
               "taus0_om ma h kb inv_om_nom2 tau0_om om_floor kmu2 Rt At kTt kQt0 ngear lt zt sx sy sz i_rot "
               "q_fric kg cg kgt cgt mu_g aero").split()
+_KG, _CG, _KGT, _MU_G = (_CONSTANTS.index(k) for k in ("kg", "cg", "kgt", "mu_g"))
 
 
 def make_derivative(P: HeliParams) -> "Derivative":
@@ -164,7 +165,10 @@ class Derivative:
         self.skids[:, :3] = pts
         self.ds = np.zeros(N_STATE)
         # load the kernels from numba's cache (or compile them) now, not inside the first 120 Hz step
-        _rk4((0.0,) * 9 + (1.0,) + (0.0,) * 6 + (100.0, 0.0, 0.0), (0.0,) * 8 + (1.2,), False, self.skids, c, 1e-3)
+        s0 = (0.0,) * 9 + (1.0,) + (0.0,) * 6 + (100.0, 0.0, 0.0)
+        _rk4(s0, (0.0,) * 8 + (1.2,), False, self.skids, c, 1e-3)
+        _rk4_contact(s0, (0.0,) * 8 + (1.2,), False, self.skids.copy(), c, 1e-3, True, np.zeros(OUT_N))
+        _contacts(np.array(s0), self.skids, c, np.zeros(OUT_N))
 
     def skid_array(self, anchors) -> np.ndarray:
         a = self.skids
@@ -347,6 +351,79 @@ def _rk4(s, u, ground, skids, c, h):
     k = 1.0 / math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
     x[6] *= k; x[7] *= k; x[8] *= k; x[9] *= k
     return x
+
+
+# the output of :func:`_rk4_contact`: the new state, its body -> NED rotation, then per skid point
+# (in contact, sink speed, pn, pe, dn, de, slide limit), then the worst sink speed and the contact count
+OUT_R = N_STATE
+OUT_PT = OUT_R + 9
+PT_W = 7
+OUT_VMAX = OUT_PT + 4 * PT_W
+OUT_N = OUT_VMAX + 2
+GROUND_ZONE_D = -0.6           # CG deeper than this (NED d, m): the skids are evaluated
+
+
+@njit(cache=True)
+def _contacts(x, skids, c, out):
+    """:func:`contact_update`'s arithmetic for the state ``x`` (array) into ``out`` (see ``OUT_*``), but the
+    slide: per point in contact ``(1, pvd, pn, pe, dn, de, lim)`` with ``(dn, de)`` the bristle's stretch from its
+    anchor (``skids`` row: in contact, anchor n, e; a new contact anchors at ``(pn, pe)``), the slide limit
+    ``lim = mu N / k_t``; the caller takes ``hypot(dn, de)`` (CPython's, to the bit) and slides.  Also the
+    rotation of ``x`` (from ``OUT_R``), the worst sink speed and the count."""
+    n, e, d, vn, ve, vd, qx, qy, qz, qw, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], \
+        x[10], x[11], x[12]
+    xx, yy, zz = qx * qx, qy * qy, qz * qz
+    xy, xz, yz = qx * qy, qx * qz, qy * qz
+    wx, wy, wz = qw * qx, qw * qy, qw * qz
+    r0 = 1.0 - 2.0 * (yy + zz); r1 = 2.0 * (xy - wz); r2 = 2.0 * (xz + wy)
+    r3 = 2.0 * (xy + wz); r4 = 1.0 - 2.0 * (xx + zz); r5 = 2.0 * (yz - wx)
+    r6 = 2.0 * (xz - wy); r7 = 2.0 * (yz + wx); r8 = 1.0 - 2.0 * (xx + yy)
+    out[OUT_R] = r0; out[OUT_R + 1] = r1; out[OUT_R + 2] = r2
+    out[OUT_R + 3] = r3; out[OUT_R + 4] = r4; out[OUT_R + 5] = r5
+    out[OUT_R + 6] = r6; out[OUT_R + 7] = r7; out[OUT_R + 8] = r8
+    kg, cg, kgt, mu = c[_KG], c[_CG], c[_KGT], c[_MU_G]
+    vmax = 0.0
+    count = 0
+    for i in range(skids.shape[0]):
+        o = OUT_PT + PT_W * i
+        cx, cy, cz = skids[i, 0], skids[i, 1], skids[i, 2]
+        zc = d + r6 * cx + r7 * cy + r8 * cz
+        if zc <= 0.0:
+            out[o] = 0.0
+            continue
+        count += 1
+        ox = q * cz - r * cy; oy = r * cx - p * cz; oz = p * cy - q * cx
+        pvd = vd + r6 * ox + r7 * oy + r8 * oz
+        if pvd > vmax:
+            vmax = pvd
+        pn = n + r0 * cx + r1 * cy + r2 * cz
+        pe = e + r3 * cx + r4 * cy + r5 * cz
+        if skids[i, 3] != 0.0:
+            an, ae = skids[i, 4], skids[i, 5]
+        else:
+            an, ae = pn, pe
+        fn = kg * zc + cg * pvd
+        if not fn > 0.0:
+            fn = 0.0
+        out[o] = 1.0; out[o + 1] = pvd; out[o + 2] = pn; out[o + 3] = pe
+        out[o + 4] = pn - an; out[o + 5] = pe - ae; out[o + 6] = mu * fn / kgt
+    out[OUT_VMAX] = vmax
+    out[OUT_VMAX + 1] = count
+
+
+@njit(cache=True)
+def _rk4_contact(s, u, ground, skids, c, h, contacts, out):
+    """:func:`_rk4` into ``out[:19]``, then the new state's rotation and, if ``contacts`` and the CG is below
+    ``GROUND_ZONE_D``, its skid contacts (:func:`_contacts`); out of the zone the contact count is -1."""
+    x = _rk4(s, u, ground, skids, c, h)
+    for i in range(N_STATE):
+        out[i] = x[i]
+    if contacts and x[2] > GROUND_ZONE_D:
+        _contacts(x, skids, c, out)
+    else:
+        _contacts(x, skids[:0], c, out)    # the rotation only (no points)
+        out[OUT_VMAX + 1] = -1.0
+    return out
 
 
 def rk4_step(f: Derivative, s, u, anchors, h: float) -> list:

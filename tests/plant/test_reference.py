@@ -44,7 +44,7 @@ def test_the_step_compiles_nothing():
     from plant import dynamics, imu
     from plant.model import Helicopter
     Helicopter(sensors="report")
-    kernels = (dynamics._rk4, imu._block)
+    kernels = (dynamics._rk4, dynamics._rk4_contact, dynamics._contacts, imu._block)
     before = [len(k.signatures) for k in kernels]
     run("report", 120.0, 3)
     run("ideal", 200.0, 3)
