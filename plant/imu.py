@@ -191,6 +191,14 @@ class InertialSensors:
 
     def sample(self, f_b, w_b, psi: float, om_ratio: float):
         """(accel m/s^2, gyro rad/s) at the HIL rate; ``psi`` the rotor azimuth at the sample time."""
+        i_nz, i_rw, dpsi, p0, first = self.advance(psi)
+        return _block(self.state, first, f_b, w_b, self.g_sens, self._nz, i_nz, self._rw, i_rw,
+                      self.vib and om_ratio > 0.0, dpsi, p0, om_ratio * om_ratio, self.M1, self._amp, self.harm,
+                      self._K, self.inv_dth)
+
+    def advance(self, psi: float) -> tuple:
+        """The next sample's ``(i_nz, i_rw, dpsi, p0, first)`` for :func:`_block` (noise rows drawn as needed,
+        sub-sample noise first, then the bias walk); ``psi`` the rotor azimuth at the sample time."""
         i_nz = self._noise() if self.white else -1
         i_rw = self._walk() if self.rw_kick else -1
         p0 = self.psi_prev
@@ -199,9 +207,7 @@ class InertialSensors:
             dpsi += 4.0 * math.pi                                           # psi is kept modulo 4 pi
         self.psi_prev = psi
         first, self._first = self._first, False
-        return _block(self.state, first, f_b, w_b, self.g_sens, self._nz, i_nz, self._rw, i_rw,
-                      self.vib and om_ratio > 0.0, dpsi, p0, om_ratio * om_ratio, self.M1, self._amp, self.harm,
-                      self._K, self.inv_dth)
+        return i_nz, i_rw, dpsi, p0, first
 
 
 @njit(cache=True)

@@ -21,15 +21,16 @@ import numpy as np
 from link import geo, swashplate
 from link.hil import ActuatorCommand, SensorSample, TruthState, sample_time_us, DEFAULT_GPS_RATE_HZ
 from plant import dynamics as dyn
-from plant.params import (G_M_S2, SENSOR_PROFILES, TREX600, TURB_LENGTH_M, TURB_V_REF_MIN_M_S,
-                          HeliParams)
-from plant.sensors import ALL_FIELDS, Gps, Imu, NoiseBlock
+from plant.params import (G_M_S2, ISA_LAPSE_K_M, ISA_P0_PA, ISA_T0_K, R_AIR, SENSOR_PROFILES, TREX600,
+                          TURB_LENGTH_M, TURB_V_REF_MIN_M_S, HeliParams)
+from plant.sensors import ALL_FIELDS, SENSE_CONSTANTS, Gps, Imu, NoiseBlock
 
 GROUND_ZONE_D = dyn.GROUND_ZONE_D       # CG deeper than this (NED d, m): the skids are evaluated
 MAX_DT_S = 1.0 / 100.0          # integration step bound: 120 Hz -> 1 RK4 step, 200 Hz -> 1, 50 Hz -> 2
 _U = [[float(v) for v in row] for row in swashplate.UNMIX]   # the shared CCPM geometry, as floats
 _OUT_R, _OUT_PT, _PT_W, _OUT_VMAX = dyn.OUT_R, dyn.OUT_PT, dyn.PT_W, dyn.OUT_VMAX
 _OUT_COUNT = dyn.OUT_VMAX + 1
+_new = tuple.__new__                 # a NamedTuple built without its Python __new__ frame (120 a second)
 
 
 def unmix_fast(ch1: float, ch2: float, ch6: float) -> tuple[float, float, float]:
@@ -83,6 +84,12 @@ class Helicopter:
         self._jit_phi = math.exp(-self.dt / P.GOV_JITTER_TAU_S)
         self._jit_kick = math.sqrt(1.0 - self._jit_phi ** 2) * P.GOV_JITTER
         self._trim = None
+        c = dict(dt=self.dt, g=G_M_S2 if P.GRAVITY else 0.0, mr_h=P.MR_H_M, zh_min=0.6 * P.MR_R_M, zh_max=3.0 * P.MR_R_M,
+                 mr_r=P.MR_R_M, ge_exp=2.0, bus_v=P.BUS_V, om_nom=P.MR_OMEGA_NOM, home_alt=self.home[2],
+                 isa_t0=ISA_T0_K, isa_lapse=ISA_LAPSE_K_M, isa_p0=ISA_P0_PA, isa_exp=dyn.ISA_EXP, r_air=R_AIR,
+                 isa_t0_lapse=ISA_T0_K / ISA_LAPSE_K_M, inv_isa_exp=1.0 / dyn.ISA_EXP)
+        assert list(c) == SENSE_CONSTANTS
+        self._cm = np.array([float(v) for v in c.values()])     # the model's constants of plant.sensors._sense
         self.reset_on_ground()
 
     # ------------------------------------------------------------------ resets
@@ -374,28 +381,15 @@ class Helicopter:
         s = self.s
         self.k = k = self.k + 1
         self.t_us = t_us = int(round(k * 1_000_000 / rate_hz))          # link.hil.sample_time_us
-        n, e, d, vn, ve, vd, qx, qy, qz, qw, p, q, r, _, _, vi, om1 = s[:17]
-        self.psi = (self.psi + 0.5 * (om + om1) * dt) % (2.0 * math.pi * 2.0)
-        # specific force: the period's mean dv/dt minus gravity, in body axes at the sample time
-        fn = (vn - s0[3]) / dt
-        fe = (ve - s0[4]) / dt
-        fd = (vd - s0[5]) / dt - g
-        r0, r1, r2, r3, r4, r5, r6, r7, r8 = R
-        f_b = (r0 * fn + r3 * fe + r6 * fd, r1 * fn + r4 * fe + r7 * fd, r2 * fn + r5 * fe + r8 * fd)
-        w_b = (p, q, r)
-        an, ae, ad = vn - wn, ve - we, vd - wd
-        u_air = r0 * an + r3 * ae + r6 * ad
-        v_air = r1 * an + r4 * ae + r7 * ad
-        zh = mr_h * r8 - d
-        zh = zh if zh > zh_min else zh_min
-        ge = (mr_r / (4.0 * zh)) ** 2 if zh < zh_max else 0.0
-        air = (vi, u_air * u_air + v_air * v_air, ge, q_eng * om1 / bus_v)
-        alt = self.home[2] - d
-        self._air = t_k, p_pa, rho = dyn.isa(alt)
-        v = self.imu.sample(t_us, f_b, w_b, R, self.psi, om1 / om_nom, p_pa, t_k, rho, u_air, air)
-        p_meas = v[4]
-        sample = SensorSample(t_us, v[1], v[2], v[3], p_meas * 0.01, v[5], dyn.isa_altitude(p_meas),
-                              v[6], ALL_FIELDS)
+        n, e, d, vn, ve, vd, qx, qy, qz, qw, p, q, r, _, _, _, om1 = s[:17]
+        self.psi = psi = (self.psi + 0.5 * (om + om1) * dt) % (2.0 * math.pi * 2.0)
+        if self.crashed:                   # the kernel reads the state and rotation from its output array
+            o = self._out
+            o[:19] = s
+            o[_OUT_R:_OUT_R + 9] = R
+        acc, gyr, mag, p_hpa, diff, p_alt, temp, f_b, self._air = self.imu.sense(
+            self._out, (s0[3], s0[4], s0[5]), (wn, we, wd), q_eng, psi, self._cm)
+        sample = _new(SensorSample, (t_us, acc, gyr, mag, p_hpa, diff, p_alt, temp, ALL_FIELDS))
         vel = (vn, ve, vd)
         gps_m = self.gps
         gps_m.history.append(((n, e, d), vel))
@@ -411,8 +405,8 @@ class Helicopter:
         h0 = self.home
         lat = h0[0] + self._dlat_dn * n + self._dlat_de * e
         lon = h0[1] + self._dlon_dn * n + self._dlon_de * e
-        return sample, gps, TruthState((qx, qy, qz, qw), dyn.euler_from_quat(qx, qy, qz, qw), f_b, w_b, lat, lon,
-                                       alt, vel)
+        return sample, gps, TruthState((qx, qy, qz, qw), dyn.euler_from_quat(qx, qy, qz, qw), f_b, (p, q, r),
+                                       lat, lon, h0[2] - d, vel)
 
     # ------------------------------------------------------------------ views
     @property

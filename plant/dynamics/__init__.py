@@ -64,7 +64,7 @@ from numba import njit
 from plant.params import (G_M_S2, ISA_LAPSE_K_M, ISA_P0_PA, ISA_T0_K, R_AIR, HeliParams)
 
 N_STATE = 19
-_ISA_EXP = G_M_S2 / (R_AIR * ISA_LAPSE_K_M)
+ISA_EXP = _ISA_EXP = G_M_S2 / (R_AIR * ISA_LAPSE_K_M)
 
 
 def isa(alt_m: float) -> tuple[float, float, float]:
