@@ -14,9 +14,8 @@ and the commands only.
 from __future__ import annotations
 
 import math
-from collections import deque
-
 import numpy as np
+from numba import njit
 
 from link import geo, swashplate
 from link.hil import ActuatorCommand, SensorSample, TruthState, sample_time_us, DEFAULT_GPS_RATE_HZ
@@ -40,6 +39,119 @@ def unmix_fast(ch1: float, ch2: float, ch6: float) -> tuple[float, float, float]
             _U[2][0] * ch1 + _U[2][1] * ch2 + _U[2][2] * ch6)
 
 
+# the actuator state array (Helicopter._act) and the model's part of the kernels' output (after dyn.OUT_N)
+_A_SERVO, _A_LINK, _A_TURB, _A_JITTER, _A_OM_T, _A_GOV_INT, _A_Q_ENG, _A_RING = 0, 4, 8, 11, 12, 13, 14, 15
+_A_N = 16
+_O_U, _O_GOV_DRAWN = dyn.OUT_N, dyn.OUT_N + 9
+_O_N = dyn.OUT_N + 10
+
+
+@njit(cache=True)
+def _actuate(c0, c1, c2, c3, thr, a, ring, k, zt, izt, zg, izg, rho, out):
+    """One period's servos, wind and governor: the inputs ``u`` held over the period (plant.dynamics), written
+    to ``out[_O_U:_O_U + 9]``; ``out[_O_GOV_DRAWN]`` 1 if the governor's jitter took its noise ``zg[izg]``.
+
+    ``c0 .. c3`` the commanded ch1, ch2, ch6, tail, ``thr`` the throttle (0 disarmed); ``a`` the state
+    (``_A_*``, updated in place), ``ring`` the servos' transport delay (a row per sample), ``k`` the constants
+    (:meth:`Helicopter._constants`), ``zt[izt:izt + 3]`` the turbulence's noise, ``rho`` the air density.
+    The servos: travel, transport delay, dead band, rate limit, linkage slop; the turbulence: first-order
+    Gauss-Markov; the ESC governor: droop, jitter, ramp, PI with the motor's torque and power limits.
+    IEEE arithmetic in the written order (numba, no fastmath).
+    """
+    (trv, db, half_slop, thr_min, thr_nom, thr_top, om_nom, droop, ramp_dt, q_max, p_max, ki, kp, col_mid, col_half,
+     k_cyc, tr_mid, tr_half, st0, st1, st2, st3, ph, kk0, kk1, kk2, ws0, ws1, ws2, jit_phi, jit_kick, dt, gust_on,
+     u00, u01, u02, u10, u11, u12, u20, u21, u22) = k
+    # servos: travel, transport delay, rate limit
+    tg = (trv if c0 > trv else (-trv if c0 < -trv else c0),
+          trv if c1 > trv else (-trv if c1 < -trv else c1),
+          trv if c2 > trv else (-trv if c2 < -trv else c2),
+          trv if c3 > trv else (-trv if c3 < -trv else c3))
+    nd = ring.shape[0]
+    if nd:
+        j = int(a[_A_RING])
+        old = (ring[j, 0], ring[j, 1], ring[j, 2], ring[j, 3])
+        for i in range(4):
+            ring[j, i] = tg[i]
+        a[_A_RING] = (j + 1) % nd
+        tg = old
+    # digital servos: no move inside the dead band, rate limit; then the linkage slop
+    sts = (st0, st1, st2, st3)
+    for i in range(4):
+        lim = sts[i]
+        x = a[_A_SERVO + i]
+        dx = tg[i] - x
+        if dx > db or dx < -db:
+            x += lim if dx > lim else (-lim if dx < -lim else dx)
+            a[_A_SERVO + i] = x
+        if a[_A_LINK + i] > x + half_slop:
+            a[_A_LINK + i] = x + half_slop
+        elif a[_A_LINK + i] < x - half_slop:
+            a[_A_LINK + i] = x - half_slop
+    # environment
+    if gust_on != 0.0:
+        a[_A_TURB] = a[_A_TURB] * ph + kk0 * zt[izt]
+        a[_A_TURB + 1] = a[_A_TURB + 1] * ph + kk1 * zt[izt + 1]
+        a[_A_TURB + 2] = a[_A_TURB + 2] * ph + kk2 * zt[izt + 2]
+    wn, we, wd = ws0 + a[_A_TURB], ws1 + a[_A_TURB + 1], ws2 + a[_A_TURB + 2]
+    # ESC governor (discrete, once per sample)
+    om = out[16]
+    drawn = 0.0
+    if thr < thr_min:
+        a[_A_OM_T] = 0.0
+        a[_A_GOV_INT] = 0.0
+        q_eng = 0.0
+    else:
+        om_cmd = (1.2 if thr > thr_top else thr / thr_nom) * om_nom
+        # droop under load and head-speed jitter (a Gauss-Markov wander of the set speed)
+        jit = a[_A_JITTER] * jit_phi + jit_kick * zg[izg]
+        a[_A_JITTER] = jit
+        drawn = 1.0
+        # the droop follows the governor's integral (the steady load), not its fast proportional part
+        om_cmd = om_cmd * (1.0 + jit) - droop * a[_A_GOV_INT]
+        om_t = a[_A_OM_T]
+        if om_cmd > om_t:
+            base = om_t if om_t > 0.0 else om   # re-engage at the current speed
+            b = base + ramp_dt
+            om_t = b if b < om_cmd else om_cmd
+        else:
+            om_t = om_cmd
+        a[_A_OM_T] = om_t
+        err = om_t - om
+        pm = p_max / (1.0 if 1.0 > om else om)
+        qmax = pm if pm < q_max else q_max
+        gi = a[_A_GOV_INT] + ki * err * dt
+        q_eng = kp * err + gi
+        if q_eng > qmax:
+            q_eng = qmax
+        elif q_eng < 0.0:
+            q_eng = 0.0
+        else:
+            a[_A_GOV_INT] = gi
+    a[_A_Q_ENG] = q_eng
+    l0, l1, l2 = a[_A_LINK], a[_A_LINK + 1], a[_A_LINK + 2]
+    u_col = u00 * l0 + u01 * l1 + u02 * l2            # unmix_fast
+    u_lon = u10 * l0 + u11 * l1 + u12 * l2
+    u_lat = u20 * l0 + u21 * l1 + u22 * l2
+    u = (col_mid + col_half * u_col, -k_cyc * u_lon, k_cyc * u_lat, tr_mid + tr_half * a[_A_LINK + 3], q_eng,
+         wn, we, wd, rho)
+    for i in range(9):
+        out[_O_U + i] = u[i]
+    out[_O_GOV_DRAWN] = drawn
+    return u
+
+
+@njit(cache=True)
+def _advance(c0, c1, c2, c3, thr, a, ring, k, zt, izt, zg, izg, rho, s, integrate, ground, skids, c, h, out):
+    """:func:`_actuate`, then (``integrate``) the first RK4 step with its contacts (plant.dynamics._rk4_contact,
+    the skids if ``ground``), all into ``out``; ``s`` the state (tuple) at the period's start."""
+    for i in range(19):
+        out[i] = s[i]
+    u = _actuate(c0, c1, c2, c3, thr, a, ring, k, zt, izt, zg, izg, rho, out)
+    if integrate:
+        dyn._rk4_contact(s, u, ground, skids, c, h, ground, out)
+    return out
+
+
 class Helicopter:
     """A T-Rex 600 class helicopter at ``home`` (lat, lon, alt AMSL m, heading deg)."""
 
@@ -57,7 +169,7 @@ class Helicopter:
                                  (self.profile.gps_rate_hz or DEFAULT_GPS_RATE_HZ))
         self.f = dyn.make_derivative(P)
         self._skids = self.f.skids.copy()          # the skid points and their anchors, as the kernels read them
-        self._out = np.zeros(dyn.OUT_N)            # the kernels' output (dyn.OUT_*)
+        self._out = np.zeros(_O_N)                 # the kernels' output (dyn.OUT_*, then _O_*)
         self._cos_crash_tilt = math.cos(P.CRASH_TILT_RAD)
         ss = np.random.SeedSequence(int(seed))
         rng_turb, rng_imu, rng_gps, rng_gov = (np.random.default_rng(c) for c in ss.spawn(4))
@@ -91,6 +203,9 @@ class Helicopter:
         assert list(c) == SENSE_CONSTANTS
         self._cm = np.array([float(v) for v in c.values()])     # the model's constants of plant.sensors._sense
         self.reset_on_ground()
+        # load the kernel from numba's cache (or compile it) now, on scratch data, not in the first step
+        _advance(0.0, 0.0, 0.0, 0.0, 0.0, self._act.copy(), self._ring.copy(), self._k, np.zeros(3), 0, np.zeros(1),
+                 0, 1.2, tuple(self.s), False, False, self._skids.copy(), self.f.c, self.dt, np.zeros(_O_N))
 
     # ------------------------------------------------------------------ resets
     def _reset_common(self, state, servo, om_target, q_int):
@@ -99,20 +214,19 @@ class Helicopter:
         self.t_us = 0
         self.crashed = False
         self.crash_reason = ""
-        self.servo = list(servo)                      # ch1, ch2, ch6, tail: servo output arms
-        self.linkage = list(servo)                    # the same after the slop (what the head sees)
         P = self.P
-        self._servo_step = (P.SERVO_RATE_S * self.dt,) * 3 + (P.SERVO_TAIL_RATE_S * self.dt,)
         self._k = self._constants()
-        self.jitter = 0.0
         self._air = dyn.isa(self.home[2] - state[2])
         nd = int(round(self.P.SERVO_DELAY_S * self.rate_hz))
-        self._servo_delay = deque([tuple(servo)] * nd, maxlen=nd) if nd else None
-        self.om_target = om_target
-        self.gov_int = q_int
-        self.q_eng = q_int
+        # the servos, the wind's turbulence and the governor (the kernel _actuate's state, see _A_*): servo
+        # output arms ch1, ch2, ch6, tail, the same after the slop (what the head sees), turbulence NED,
+        # governor jitter, target speed, integral and motor torque; then the transport delay's ring
+        a = self._act = np.zeros(_A_N)
+        a[_A_SERVO:_A_SERVO + 4] = servo
+        a[_A_LINK:_A_LINK + 4] = servo
+        a[_A_OM_T], a[_A_GOV_INT], a[_A_Q_ENG] = om_target, q_int, q_int
+        self._ring = np.array([[float(x) for x in servo]] * nd).reshape(nd, 4)
         self.psi = 0.0
-        self.turb = [0.0, 0.0, 0.0]
         self.anchors = None
         self._skids[:, 3] = 0.0
         self._n_contact = 0
@@ -268,14 +382,24 @@ class Helicopter:
         s[3] = s[4] = s[5] = s[10] = s[11] = s[12] = 0.0
         s[13] = s[14] = s[15] = s[16] = s[17] = s[18] = 0.0
 
-    def _constants(self) -> tuple:
-        """The parameters ``step`` reads, bound once (a dataclass attribute costs as much as the arithmetic)."""
+    def _constants(self) -> np.ndarray:
+        """The parameters :func:`_actuate` reads, bound once, in its order."""
         P, dt = self.P, self.dt
-        return (P.SERVO_TRAVEL, P.SERVO_DEADBAND, 0.5 * P.SERVO_SLOP, P.THR_MIN, P.THR_NOM, 1.2 * P.THR_NOM,
-                P.MR_OMEGA_NOM, P.GOV_DROOP_RAD_S_NM, P.GOV_RAMP_RAD_S2 * dt, P.MOTOR_Q_MAX_NM, P.MOTOR_P_MAX_W,
-                P.GOV_KI, P.GOV_KP, P.COL_MID_RAD, P.COL_HALF_RAD, P.K_CYC, P.TR_MID_RAD, P.TR_HALF_RAD,
-                G_M_S2 if P.GRAVITY else 0.0, P.MR_H_M, 0.6 * P.MR_R_M, 3.0 * P.MR_R_M, P.MR_R_M, P.BUS_V,
-                self.rate_hz)
+        return np.array([P.SERVO_TRAVEL, P.SERVO_DEADBAND, 0.5 * P.SERVO_SLOP, P.THR_MIN, P.THR_NOM, 1.2 * P.THR_NOM,
+                         P.MR_OMEGA_NOM, P.GOV_DROOP_RAD_S_NM, P.GOV_RAMP_RAD_S2 * dt, P.MOTOR_Q_MAX_NM,
+                         P.MOTOR_P_MAX_W, P.GOV_KI, P.GOV_KP, P.COL_MID_RAD, P.COL_HALF_RAD, P.K_CYC, P.TR_MID_RAD,
+                         P.TR_HALF_RAD, *(P.SERVO_RATE_S * dt,) * 3, P.SERVO_TAIL_RATE_S * dt,
+                         self._turb_phi, *self._turb_kick, *self.wind_steady, self._jit_phi, self._jit_kick, dt,
+                         1.0 if self.gust > 0.0 else 0.0, *(x for row in _U for x in row)], dtype=float)
+
+    # the actuator state's views (the kernel's array, see _reset_common)
+    servo = property(lambda self: self._act[_A_SERVO:_A_SERVO + 4].tolist(), doc="servo output arms ch1 ch2 ch6 tail")
+    linkage = property(lambda self: self._act[_A_LINK:_A_LINK + 4].tolist(), doc="the servos after the slop")
+    turb = property(lambda self: self._act[_A_TURB:_A_TURB + 3].tolist(), doc="turbulence, NED, m/s")
+    jitter = property(lambda self: float(self._act[_A_JITTER]), doc="governor set-speed jitter, fraction")
+    om_target = property(lambda self: float(self._act[_A_OM_T]), doc="governor target speed, rad/s")
+    gov_int = property(lambda self: float(self._act[_A_GOV_INT]), doc="governor integral, N m")
+    q_eng = property(lambda self: float(self._act[_A_Q_ENG]), doc="motor torque, N m")
 
     def step(self, cmd: ActuatorCommand, truth: bool = True):
         """Advance one sensor period with ``cmd`` at the servo inputs.
@@ -283,108 +407,51 @@ class Helicopter:
         Returns ``(SensorSample, GpsSample | None, TruthState)`` at the new time ``t_us``
         (``truth`` False: None in its place, for a caller that sends the truth at a lower rate).
         """
-        (trv, db, half_slop, thr_min, thr_nom, thr_top, om_nom, droop, ramp_dt, q_max, p_max, ki, kp,
-         col_mid, col_half, k_cyc, tr_mid, tr_half, g, mr_h, zh_min, zh_max, mr_r, bus_v, rate_hz) = self._k
         dt = self.dt
         s0 = self.s
-        # servos: transport delay, rate limit, travel
-        c0, c1, c2 = cmd.swash
-        c3 = cmd.tail
-        tgt = (trv if c0 > trv else (-trv if c0 < -trv else c0),
-               trv if c1 > trv else (-trv if c1 < -trv else c1),
-               trv if c2 > trv else (-trv if c2 < -trv else c2),
-               trv if c3 > trv else (-trv if c3 < -trv else c3))
-        if self._servo_delay is not None:
-            dq = self._servo_delay
-            out = dq[0]
-            dq.append(tgt)
-            tgt = out
-        # digital servos: no move inside the dead band, rate limit; then the linkage slop
-        sv = self.servo
-        lk = self.linkage
-        for i, lim in enumerate(self._servo_step):
-            x = sv[i]
-            dx = tgt[i] - x
-            if dx > db or dx < -db:
-                x += lim if dx > lim else (-lim if dx < -lim else dx)
-                sv[i] = x
-            if lk[i] > x + half_slop:
-                lk[i] = x + half_slop
-            elif lk[i] < x - half_slop:
-                lk[i] = x - half_slop
-        # environment (air data at the start of the step, from the previous sample)
-        rho = self._air[2]
-        tb = self.turb
-        if self.gust > 0.0:
-            z = self._turb_noise.next()
-            ph, kk = self._turb_phi, self._turb_kick
-            tb[0] = tb[0] * ph + kk[0] * z[0]
-            tb[1] = tb[1] * ph + kk[1] * z[1]
-            tb[2] = tb[2] * ph + kk[2] * z[2]
-        ws = self.wind_steady
-        wn, we, wd = ws[0] + tb[0], ws[1] + tb[1], ws[2] + tb[2]
-        # ESC governor (discrete, once per sample)
         om = s0[16]
-        thr = cmd.throttle if cmd.armed else 0.0
-        if thr < thr_min:
-            self.om_target = 0.0
-            self.gov_int = 0.0
-            q_eng = 0.0
-        else:
-            om_cmd = (1.2 if thr > thr_top else thr / thr_nom) * om_nom
-            # droop under load and head-speed jitter (a Gauss-Markov wander of the set speed)
-            self.jitter = self.jitter * self._jit_phi + self._jit_kick * self._gov_noise.next()[0]
-            # the droop follows the governor's integral (the steady load), not its fast proportional part
-            om_cmd = om_cmd * (1.0 + self.jitter) - droop * self.gov_int
-            om_t = self.om_target
-            if om_cmd > om_t:
-                base = om_t if om_t > 0.0 else om   # re-engage at the current speed
-                om_t = min(om_cmd, base + ramp_dt)
-            else:
-                om_t = om_cmd
-            self.om_target = om_t
-            err = om_t - om
-            qmax = min(q_max, p_max / max(om, 1.0))
-            gi = self.gov_int + ki * err * dt
-            q_eng = kp * err + gi
-            if q_eng > qmax:
-                q_eng = qmax
-            elif q_eng < 0.0:
-                q_eng = 0.0
-            else:
-                self.gov_int = gi
-        self.q_eng = q_eng
-        if not self.crashed:
-            u_col, u_lon, u_lat = unmix_fast(lk[0], lk[1], lk[2])
-            u = (col_mid + col_half * u_col, -k_cyc * u_lon, k_cyc * u_lat, tr_mid + tr_half * lk[3], q_eng,
-                 wn, we, wd, rho)
+        zt = self._turb_noise
+        izt = zt.row() if self.gust > 0.0 else 0
+        zg = self._gov_noise
+        izg = zg.ready()                 # the governor's jitter takes it only when the governor runs
+        o = self._out
+        integrate = not self.crashed
+        ground = s0[2] > GROUND_ZONE_D
+        c0, c1, c2 = cmd.swash
+        ol = _advance(float(c0), float(c1), float(c2), float(cmd.tail), float(cmd.throttle) if cmd.armed else 0.0,
+                      self._act, self._ring, self._k, zt.arr, izt, zg.arr, izg, self._air[2], tuple(s0), integrate,
+                      ground, self._skids, self.f.c, dt / self.n_sub, o).tolist()
+        zg.i += int(ol[_O_GOV_DRAWN])
+        if integrate:
             rk4 = dyn._rk4_contact
-            sk, c, o = self._skids, self.f.c, self._out
+            sk, c = self._skids, self.f.c
             h = dt / self.n_sub
-            for _ in range(self.n_sub):
-                if self.s[2] > GROUND_ZONE_D:
-                    # RK4 with the skids, then their contacts (the anchors are in sk, see _contacts_done)
-                    ol = rk4(tuple(self.s), u, True, sk, c, h, True, o).tolist()
-                    self.s = ol[:19]
+            u = None
+            for j in range(self.n_sub):
+                if j:
+                    if u is None:
+                        u = tuple(ol[_O_U:_O_U + 9])
+                    ground = self.s[2] > GROUND_ZONE_D
+                    ol = rk4(tuple(self.s), u, ground, sk, c, h, ground, o).tolist()
+                self.s = ol[:19]
+                if ground:             # the skids' contacts (the anchors are in sk, see _contacts_done)
                     if ol[_OUT_COUNT] < 0.0:
                         self._no_contacts()
                     else:
                         self._contacts_done(ol, False)
-                else:
-                    ol = rk4(tuple(self.s), u, False, sk, c, h, False, o).tolist()
-                    self.s = ol[:19]
-                    if self.anchors is not None:
-                        self._update_contacts()
+                elif self.anchors is not None:
+                    self._update_contacts()
             R = ol[_OUT_R:_OUT_R + 9]
         else:
             R = dyn.rot_body_to_ned(*self.s[6:10])
+        wn, we, wd, q_eng = ol[_O_U + 5], ol[_O_U + 6], ol[_O_U + 7], ol[_O_U + 4]
+        rate_hz = self.rate_hz
         s = self.s
         self.k = k = self.k + 1
         self.t_us = t_us = int(round(k * 1_000_000 / rate_hz))          # link.hil.sample_time_us
         n, e, d, vn, ve, vd, qx, qy, qz, qw, p, q, r, _, _, _, om1 = s[:17]
         self.psi = psi = (self.psi + 0.5 * (om + om1) * dt) % (2.0 * math.pi * 2.0)
         if self.crashed:                   # the kernel reads the state and rotation from its output array
-            o = self._out
             o[:19] = s
             o[_OUT_R:_OUT_R + 9] = R
         acc, gyr, mag, p_hpa, diff, p_alt, temp, f_b, self._air = self.imu.sense(

@@ -57,14 +57,18 @@ class NoiseBlock:
         self.i = i + k
         return self.flat[i:i + k]
 
-    def row(self) -> int:
+    def ready(self) -> int:
         """``next`` for a kernel: the index in ``arr`` where the next row starts (the same draws as ``next``;
-        one block is read one way only)."""
-        i, k = self.i, self.k
-        if i >= len(self.arr):
-            self.arr = self.rng.standard_normal((BLOCK, k)).ravel()
-            i = 0
-        self.i = i + k
+        one block is read one way only), not yet taken (the caller adds ``k`` to ``i`` if it takes it)."""
+        if self.i >= len(self.arr):
+            self.arr = self.rng.standard_normal((BLOCK, self.k)).ravel()
+            self.i = 0
+        return self.i
+
+    def row(self) -> int:
+        """:meth:`ready`, taken."""
+        i = self.ready()
+        self.i = i + self.k
         return i
 
 
