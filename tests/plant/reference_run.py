@@ -76,3 +76,66 @@ def main() -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+DIGEST_CASES = CASES + [("typical", 50.0, 11)]     # 50 Hz: two RK4 steps a sample
+
+
+def digest(sensors: str, rate_hz: float, seed: int) -> str:
+    """sha256 of every sample of :func:`run`'s flight (all its outputs, the full state and the actuators'
+    state, as Python reprs: every bit), then of a crash (a hover 4 m up, the motor cut) and after it."""
+    import hashlib
+    from link.hil import INITIAL_COMMAND
+    from plant.model import Helicopter
+    h = Helicopter(sensors=sensors, seed=seed, wind=(3.0, 270.0, 1.0), rate_hz=rate_hz)
+    trim = h.hover_trim()
+    sha = hashlib.sha256()
+
+    def keep(out):
+        sha.update(repr((out, h.s, [float(x) for x in h.servo], [float(x) for x in h.linkage], float(h.q_eng),
+                         float(h.gov_int), float(h.om_target), h.psi, h.anchors, h.on_ground, h.crashed)).encode())
+
+    n = int(rate_hz)
+    for k in range(n // 2):
+        keep(h.step(INITIAL_COMMAND))
+    for k in range(n // 2, 3 * n):
+        keep(h.step(_cmd(h, k, trim, True)))
+    h.reset_hover(20.0)
+    for k in range(3 * n, 9 * n):
+        keep(h.step(_cmd(h, k, trim, True)))
+    h.reset_hover(4.0)
+    for k in range(3 * n):
+        keep(h.step(INITIAL_COMMAND))
+    keep(h.crash_reason)
+    return sha.hexdigest()
+
+
+def lockstep_digest(seconds: float = 12.0) -> str:
+    """sha256 of the bytes a lockstep plant (plant.lockstep.HilServer, report sensors, wind 3,270,1, seed 1,
+    the default latency and batch) sends to plant.responder's script (closed loop on the gyro: the replies
+    depend on every sensor bit), for ``seconds`` of simulated time."""
+    import hashlib
+    from link import hil
+    from link.hil_codec import HIL_SENSOR, HilCodec
+    from link.mavlink import new_codec
+    from plant.lockstep import HilServer
+    from plant.model import Helicopter
+    from plant.process import default_batch
+    from plant.responder import script
+    h = Helicopter(sensors="report", seed=1, wind=(3.0, 270.0, 1.0))
+    server = HilServer(h, new_codec(1, 25), latency=hil.DEFAULT_LATENCY_SAMPLES,
+                       batch=default_batch(hil.DEFAULT_LATENCY_SAMPLES))
+    ap = HilCodec(new_codec(1, 1))
+    trim = Helicopter().hover_trim()
+    sha = hashlib.sha256()
+    inbox: list = []
+    for _ in range(int(seconds * h.rate_hz)):
+        while not server.can_step():
+            server.on_datagram(inbox.pop(0))
+        buf = server.step()
+        if buf is not None:
+            sha.update(buf)
+            msgs, _ = ap.parse(buf)
+            inbox.append(b"".join(ap.actuators(script(m.t_us, m.gyro_b_rad_s[2], trim))
+                                  for kind, m in msgs if kind == HIL_SENSOR))
+    return sha.hexdigest()
