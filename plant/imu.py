@@ -159,9 +159,6 @@ class InertialSensors:
         self.state[ns + 1, 3:] = [float(x) * prof.gyro_bias_rad_s for x in sgn[3:]]
         self._first = True                   # no previous sample yet: the first one stands in for it
         self.psi_prev = 0.0
-        # load the kernel from numba's cache (or compile it) now, on a scratch state, not in the first step
-        _block(self.state.copy(), True, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), gs, self._nz, -1, self._rw, -1, False,
-               0.0, 0.0, 1.0, self.M1, amp, self.harm, K, self.inv_dth)
 
     @property
     def gyro_bias(self) -> tuple:

@@ -140,15 +140,26 @@ def _actuate(c0, c1, c2, c3, thr, a, ring, k, zt, izt, zg, izg, rho, out):
     return u
 
 
+ACTUATE, ACTUATE_RK4, RK4, CONTACTS = 0, 1, 2, 3       # what _advance does
+
+
 @njit(cache=True)
-def _advance(c0, c1, c2, c3, thr, a, ring, k, zt, izt, zg, izg, rho, s, integrate, ground, skids, c, h, out):
-    """:func:`_actuate`, then (``integrate``) the first RK4 step with its contacts (plant.dynamics._rk4_contact,
-    the skids if ``ground``), all into ``out``; ``s`` the state (tuple) at the period's start."""
+def _advance(mode, c0, c1, c2, c3, thr, a, ring, k, zt, izt, zg, izg, rho, s, ground, skids, c, h, out):
+    """The model's one kernel, into ``out`` (``s``, the state at the period's start as a tuple, first):
+    ``ACTUATE`` :func:`_actuate`; ``ACTUATE_RK4`` then an RK4 step with its contacts
+    (plant.dynamics._rk4_contact, the skids if ``ground``); ``RK4`` that step alone, with the inputs
+    ``_actuate`` left in ``out``; ``CONTACTS`` the contacts of ``s`` alone (plant.dynamics._contacts)."""
     for i in range(19):
         out[i] = s[i]
-    u = _actuate(c0, c1, c2, c3, thr, a, ring, k, zt, izt, zg, izg, rho, out)
-    if integrate:
+    if mode == ACTUATE or mode == ACTUATE_RK4:
+        u = _actuate(c0, c1, c2, c3, thr, a, ring, k, zt, izt, zg, izg, rho, out)
+    else:
+        u = (out[_O_U], out[_O_U + 1], out[_O_U + 2], out[_O_U + 3], out[_O_U + 4], out[_O_U + 5], out[_O_U + 6],
+             out[_O_U + 7], out[_O_U + 8])
+    if mode == ACTUATE_RK4 or mode == RK4:
         dyn._rk4_contact(s, u, ground, skids, c, h, ground, out)
+    elif mode == CONTACTS:
+        dyn._contacts(out, skids, c, out)
     return out
 
 
@@ -204,8 +215,8 @@ class Helicopter:
         self._cm = np.array([float(v) for v in c.values()])     # the model's constants of plant.sensors._sense
         self.reset_on_ground()
         # load the kernel from numba's cache (or compile it) now, on scratch data, not in the first step
-        _advance(0.0, 0.0, 0.0, 0.0, 0.0, self._act.copy(), self._ring.copy(), self._k, np.zeros(3), 0, np.zeros(1),
-                 0, 1.2, tuple(self.s), False, False, self._skids.copy(), self.f.c, self.dt, np.zeros(_O_N))
+        _advance(ACTUATE, 0.0, 0.0, 0.0, 0.0, 0.0, self._act.copy(), self._ring.copy(), self._k, np.zeros(3), 0,
+                 np.zeros(1), 0, 1.2, tuple(self.s), False, self._skids.copy(), self.f.c, self.dt, np.zeros(_O_N))
 
     # ------------------------------------------------------------------ resets
     def _reset_common(self, state, servo, om_target, q_int):
@@ -315,8 +326,12 @@ class Helicopter:
             else:
                 sk[i, 3:] = (1.0, a[0], a[1])
         o = self._out
-        dyn._contacts(np.array(self.s, dtype=float), sk, self.f.c, o)
-        self._contacts_done(o.tolist(), first)
+        self._contacts_done(self._kernel(CONTACTS, True, self.dt).tolist(), first)
+
+    def _kernel(self, mode: int, ground: bool, h: float) -> np.ndarray:
+        """:func:`_advance` without the actuators (``RK4`` or ``CONTACTS`` at the state now)."""
+        return _advance(mode, 0.0, 0.0, 0.0, 0.0, 0.0, self._act, self._ring, self._k, self._turb_noise.arr, 0,
+                        self._gov_noise.arr, 0, 0.0, tuple(self.s), ground, self._skids, self.f.c, h, self._out)
 
     def _no_contacts(self):
         self.anchors = None
@@ -418,21 +433,16 @@ class Helicopter:
         integrate = not self.crashed
         ground = s0[2] > GROUND_ZONE_D
         c0, c1, c2 = cmd.swash
-        ol = _advance(float(c0), float(c1), float(c2), float(cmd.tail), float(cmd.throttle) if cmd.armed else 0.0,
-                      self._act, self._ring, self._k, zt.arr, izt, zg.arr, izg, self._air[2], tuple(s0), integrate,
-                      ground, self._skids, self.f.c, dt / self.n_sub, o).tolist()
+        h = dt / self.n_sub
+        ol = _advance(ACTUATE_RK4 if integrate else ACTUATE, float(c0), float(c1), float(c2), float(cmd.tail),
+                      float(cmd.throttle) if cmd.armed else 0.0, self._act, self._ring, self._k, zt.arr, izt, zg.arr,
+                      izg, self._air[2], tuple(s0), ground, self._skids, self.f.c, h, o).tolist()
         zg.i += int(ol[_O_GOV_DRAWN])
         if integrate:
-            rk4 = dyn._rk4_contact
-            sk, c = self._skids, self.f.c
-            h = dt / self.n_sub
-            u = None
             for j in range(self.n_sub):
                 if j:
-                    if u is None:
-                        u = tuple(ol[_O_U:_O_U + 9])
                     ground = self.s[2] > GROUND_ZONE_D
-                    ol = rk4(tuple(self.s), u, ground, sk, c, h, ground, o).tolist()
+                    ol = self._kernel(RK4, ground, h).tolist()
                 self.s = ol[:19]
                 if ground:             # the skids' contacts (the anchors are in sk, see _contacts_done)
                     if ol[_OUT_COUNT] < 0.0:

@@ -164,11 +164,6 @@ class Derivative:
         self.skids = np.zeros((4, 6))
         self.skids[:, :3] = pts
         self.ds = np.zeros(N_STATE)
-        # load the kernels from numba's cache (or compile them) now, not inside the first 120 Hz step
-        s0 = (0.0,) * 9 + (1.0,) + (0.0,) * 6 + (100.0, 0.0, 0.0)
-        _rk4(s0, (0.0,) * 8 + (1.2,), False, self.skids, c, 1e-3)
-        _rk4_contact(s0, (0.0,) * 8 + (1.2,), False, self.skids.copy(), c, 1e-3, True, np.zeros(OUT_N))
-        _contacts(np.array(s0), self.skids, c, np.zeros(OUT_N))
 
     def skid_array(self, anchors) -> np.ndarray:
         a = self.skids
