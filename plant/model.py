@@ -29,6 +29,7 @@ MAX_DT_S = 1.0 / 100.0          # integration step bound: 120 Hz -> 1 RK4 step, 
 _U = [[float(v) for v in row] for row in swashplate.UNMIX]   # the shared CCPM geometry, as floats
 _OUT_R, _OUT_PT, _PT_W, _OUT_VMAX = dyn.OUT_R, dyn.OUT_PT, dyn.PT_W, dyn.OUT_VMAX
 _OUT_COUNT = dyn.OUT_VMAX + 1
+_OUT_SAME = dyn.OUT_SAME
 _new = tuple.__new__                 # a NamedTuple built without its Python __new__ frame (120 a second)
 
 
@@ -343,7 +344,10 @@ class Helicopter:
         """:func:`plant.dynamics.contact_update` finished from the kernel's output ``o`` (see ``dyn.OUT_*``): the
         bristles slide (``math.hypot``, CPython's), then the crash checks.  ``self._skids`` follows the anchors
         (a row is written when its anchor changes)."""
-        P = self.P
+        if o[_OUT_SAME]:                   # the same points in contact, none can slide: the anchors stand
+            if not first and not self.crashed:
+                self._crash_checks(o, False, self._n_contact)
+            return
         old = self.anchors
         sk = self._skids
         anchors = [None, None, None, None]
@@ -372,23 +376,28 @@ class Helicopter:
                 sk[i, 5] = anc[1]
         count = int(o[_OUT_COUNT])
         if not first and not self.crashed:
-            r6, r7, r8 = o[_OUT_R + 6:_OUT_R + 9]
-            vsink = o[_OUT_VMAX]
-            if newly and vsink > P.CRASH_V_M_S:
-                self._crash(f"hard impact {vsink:.1f} m/s")
-            elif count and r8 < self._cos_crash_tilt:
-                tilt = math.degrees(math.acos(max(-1.0, min(1.0, r8))))
-                self._crash(f"tipped over ({tilt:.0f} deg)")
-            elif self.s[16] > 0.3 * P.MR_OMEGA_NOM:
-                d_hub = self.s[2] - P.MR_H_M * r8
-                if d_hub + P.MR_R_M * math.sqrt(r6 ** 2 + r7 ** 2) > 0.0:
-                    self._crash("main rotor struck the ground")
+            self._crash_checks(o, newly, count)
         if count:
             self.anchors = anchors
         else:
             self.anchors = None
         self._n_contact = count
         self.on_ground = count >= 3
+
+    def _crash_checks(self, o: list, newly: bool, count: int):
+        """Impact (a new contact sinking fast), tip-over, blade strike, from the kernel's output ``o``."""
+        P = self.P
+        r6, r7, r8 = o[_OUT_R + 6:_OUT_R + 9]
+        vsink = o[_OUT_VMAX]
+        if newly and vsink > P.CRASH_V_M_S:
+            self._crash(f"hard impact {vsink:.1f} m/s")
+        elif count and r8 < self._cos_crash_tilt:
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, r8))))
+            self._crash(f"tipped over ({tilt:.0f} deg)")
+        elif self.s[16] > 0.3 * P.MR_OMEGA_NOM:
+            d_hub = self.s[2] - P.MR_H_M * r8
+            if d_hub + P.MR_R_M * math.sqrt(r6 ** 2 + r7 ** 2) > 0.0:
+                self._crash("main rotor struck the ground")
 
     def _crash(self, why: str):
         self.crashed = True

@@ -349,12 +349,15 @@ def _rk4(s, u, ground, skids, c, h):
 
 
 # the output of :func:`_rk4_contact`: the new state, its body -> NED rotation, then per skid point
-# (in contact, sink speed, pn, pe, dn, de, slide limit), then the worst sink speed and the contact count
+# (in contact, sink speed, pn, pe, dn, de, slide limit), then the worst sink speed, the contact count, and 1 if
+# the same points are in contact as before and none of them can slide (the anchors stand as they are)
 OUT_R = N_STATE
 OUT_PT = OUT_R + 9
 PT_W = 7
 OUT_VMAX = OUT_PT + 4 * PT_W
-OUT_N = OUT_VMAX + 2
+OUT_SAME = OUT_VMAX + 2
+OUT_N = OUT_VMAX + 3
+_SURE = 1.0 - 1e-9          # dn^2 + de^2 below lim^2 by this: hypot(dn, de) < lim whatever its last bits
 GROUND_ZONE_D = -0.6           # CG deeper than this (NED d, m): the skids are evaluated
 
 
@@ -364,7 +367,9 @@ def _contacts(x, skids, c, out):
     slide: per point in contact ``(1, pvd, pn, pe, dn, de, lim)`` with ``(dn, de)`` the bristle's stretch from its
     anchor (``skids`` row: in contact, anchor n, e; a new contact anchors at ``(pn, pe)``), the slide limit
     ``lim = mu N / k_t``; the caller takes ``hypot(dn, de)`` (CPython's, to the bit) and slides.  Also the
-    rotation of ``x`` (from ``OUT_R``), the worst sink speed and the count."""
+    rotation of ``x`` (from ``OUT_R``), the worst sink speed, the count, and ``OUT_SAME``: 1 when the points
+    in contact are those anchored in ``skids`` and each stretch is surely inside its limit (``dn^2 + de^2 <
+    lim^2 (1 - 1e-9)``: then ``hypot(dn, de) < lim`` within any rounding; the caller keeps the anchors)."""
     n, e, d, vn, ve, vd, qx, qy, qz, qw, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], \
         x[10], x[11], x[12]
     xx, yy, zz = qx * qx, qy * qy, qz * qz
@@ -379,12 +384,15 @@ def _contacts(x, skids, c, out):
     kg, cg, kgt, mu = c[_KG], c[_CG], c[_KGT], c[_MU_G]
     vmax = 0.0
     count = 0
+    same = 1.0
     for i in range(skids.shape[0]):
         o = OUT_PT + PT_W * i
         cx, cy, cz = skids[i, 0], skids[i, 1], skids[i, 2]
         zc = d + r6 * cx + r7 * cy + r8 * cz
         if zc <= 0.0:
             out[o] = 0.0
+            if skids[i, 3] != 0.0:
+                same = 0.0
             continue
         count += 1
         ox = q * cz - r * cy; oy = r * cx - p * cz; oz = p * cy - q * cx
@@ -397,13 +405,20 @@ def _contacts(x, skids, c, out):
             an, ae = skids[i, 4], skids[i, 5]
         else:
             an, ae = pn, pe
+            same = 0.0
         fn = kg * zc + cg * pvd
         if not fn > 0.0:
             fn = 0.0
+        dn = pn - an
+        de = pe - ae
+        lim = mu * fn / kgt
+        if not dn * dn + de * de < lim * lim * _SURE:
+            same = 0.0
         out[o] = 1.0; out[o + 1] = pvd; out[o + 2] = pn; out[o + 3] = pe
-        out[o + 4] = pn - an; out[o + 5] = pe - ae; out[o + 6] = mu * fn / kgt
+        out[o + 4] = dn; out[o + 5] = de; out[o + 6] = lim
     out[OUT_VMAX] = vmax
     out[OUT_VMAX + 1] = count
+    out[OUT_SAME] = same
 
 
 @njit(cache=True)
