@@ -14,6 +14,7 @@ and the commands only.
 from __future__ import annotations
 
 import math
+
 import numpy as np
 from numba import njit
 
@@ -226,7 +227,6 @@ class Helicopter:
         self.t_us = 0
         self.crashed = False
         self.crash_reason = ""
-        P = self.P
         self._k = self._constants()
         self._air = dyn.isa(self.home[2] - state[2])
         nd = int(round(self.P.SERVO_DELAY_S * self.rate_hz))

@@ -89,6 +89,9 @@ def rot_body_to_ned(qx, qy, qz, qw):
             2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy))
 
 
+_rot_body_to_ned = njit(cache=True)(rot_body_to_ned)     # the same, compiled (for the kernels)
+
+
 def euler_from_quat(qx, qy, qz, qw):
     """Roll, pitch, yaw (3-2-1) of the body -> NED rotation."""
     roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
@@ -370,14 +373,8 @@ def _contacts(x, skids, c, out):
     rotation of ``x`` (from ``OUT_R``), the worst sink speed, the count, and ``OUT_SAME``: 1 when the points
     in contact are those anchored in ``skids`` and each stretch is surely inside its limit (``dn^2 + de^2 <
     lim^2 (1 - 1e-9)``: then ``hypot(dn, de) < lim`` within any rounding; the caller keeps the anchors)."""
-    n, e, d, vn, ve, vd, qx, qy, qz, qw, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], \
-        x[10], x[11], x[12]
-    xx, yy, zz = qx * qx, qy * qy, qz * qz
-    xy, xz, yz = qx * qy, qx * qz, qy * qz
-    wx, wy, wz = qw * qx, qw * qy, qw * qz
-    r0 = 1.0 - 2.0 * (yy + zz); r1 = 2.0 * (xy - wz); r2 = 2.0 * (xz + wy)
-    r3 = 2.0 * (xy + wz); r4 = 1.0 - 2.0 * (xx + zz); r5 = 2.0 * (yz - wx)
-    r6 = 2.0 * (xz - wy); r7 = 2.0 * (yz + wx); r8 = 1.0 - 2.0 * (xx + yy)
+    n, e, d, vn, ve, vd, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5], x[10], x[11], x[12]
+    r0, r1, r2, r3, r4, r5, r6, r7, r8 = _rot_body_to_ned(x[6], x[7], x[8], x[9])
     out[OUT_R] = r0; out[OUT_R + 1] = r1; out[OUT_R + 2] = r2
     out[OUT_R + 3] = r3; out[OUT_R + 4] = r4; out[OUT_R + 5] = r5
     out[OUT_R + 6] = r6; out[OUT_R + 7] = r7; out[OUT_R + 8] = r8
