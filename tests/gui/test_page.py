@@ -207,7 +207,7 @@ def test_gyro_and_level_calibration_from_the_page(rig, page):
 def test_a_foreign_origin_is_refused(rig, page_of):
     """A page from another origin (http://localhost:PORT is not http://127.0.0.1:PORT) can neither arm
     nor open the telemetry WebSocket; the server's own page can."""
-    import httpx
+    import httpx2 as httpx
     import websockets.sync.client as wsc
 
     base = rig.base
