@@ -209,8 +209,8 @@ class Helicopter:
         self._jit_phi = math.exp(-self.dt / P.GOV_JITTER_TAU_S)
         self._jit_kick = math.sqrt(1.0 - self._jit_phi ** 2) * P.GOV_JITTER
         self._trim = None
-        c = dict(dt=self.dt, g=G_M_S2 if P.GRAVITY else 0.0, mr_h=P.MR_H_M, zh_min=0.6 * P.MR_R_M, zh_max=3.0 * P.MR_R_M,
-                 mr_r=P.MR_R_M, ge_exp=2.0, bus_v=P.BUS_V, om_nom=P.MR_OMEGA_NOM, home_alt=self.home[2],
+        c = dict(dt=self.dt, g=G_M_S2 if P.GRAVITY else 0.0, mr_h=P.MR_H_M, zh_min=0.6 * P.MR_R_M,
+                 zh_max=3.0 * P.MR_R_M, mr_r=P.MR_R_M, ge_exp=2.0, bus_v=P.BUS_V, om_nom=P.MR_OMEGA_NOM, home_alt=self.home[2],
                  isa_t0=ISA_T0_K, isa_lapse=ISA_LAPSE_K_M, isa_p0=ISA_P0_PA, isa_exp=dyn.ISA_EXP, r_air=R_AIR,
                  isa_t0_lapse=ISA_T0_K / ISA_LAPSE_K_M, inv_isa_exp=1.0 / dyn.ISA_EXP)
         assert list(c) == SENSE_CONSTANTS
@@ -453,7 +453,7 @@ class Helicopter:
                     ground = self.s[2] > GROUND_ZONE_D
                     ol = self._kernel(RK4, ground, h).tolist()
                 self.s = ol[:19]
-                if ground:             # the skids' contacts (the anchors are in sk, see _contacts_done)
+                if ground:             # the skids' contacts (the anchors are in self._skids, see _contacts_done)
                     if ol[_OUT_COUNT] < 0.0:
                         self._no_contacts()
                     else:
