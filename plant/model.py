@@ -210,9 +210,9 @@ class Helicopter:
         self._jit_kick = math.sqrt(1.0 - self._jit_phi ** 2) * P.GOV_JITTER
         self._trim = None
         c = dict(dt=self.dt, g=G_M_S2 if P.GRAVITY else 0.0, mr_h=P.MR_H_M, zh_min=0.6 * P.MR_R_M,
-                 zh_max=3.0 * P.MR_R_M, mr_r=P.MR_R_M, ge_exp=2.0, bus_v=P.BUS_V, om_nom=P.MR_OMEGA_NOM, home_alt=self.home[2],
-                 isa_t0=ISA_T0_K, isa_lapse=ISA_LAPSE_K_M, isa_p0=ISA_P0_PA, isa_exp=dyn.ISA_EXP, r_air=R_AIR,
-                 isa_t0_lapse=ISA_T0_K / ISA_LAPSE_K_M, inv_isa_exp=1.0 / dyn.ISA_EXP)
+                 zh_max=3.0 * P.MR_R_M, mr_r=P.MR_R_M, ge_exp=2.0, bus_v=P.BUS_V, om_nom=P.MR_OMEGA_NOM,
+                 home_alt=self.home[2], isa_t0=ISA_T0_K, isa_lapse=ISA_LAPSE_K_M, isa_p0=ISA_P0_PA,
+                 isa_exp=dyn.ISA_EXP, r_air=R_AIR, isa_t0_lapse=ISA_T0_K / ISA_LAPSE_K_M, inv_isa_exp=1.0 / dyn.ISA_EXP)
         assert list(c) == SENSE_CONSTANTS
         self._cm = np.array([float(v) for v in c.values()])     # the model's constants of plant.sensors._sense
         self.reset_on_ground()
