@@ -9,6 +9,12 @@ keeps a link on MAVLink 2.  The module is generated with pymavlink's mavgen
 here so that every process agrees on it; ``MAVLINK20`` must be set before
 pymavlink is first imported.  ``mavutil`` connections (gcs_tools, tests) use
 it too: :data:`mavutil.mavlink` is pointed at it.
+
+``mavutil`` is imported on first use (``from link.mavlink import mavutil``):
+the plant and the autopilot only encode and decode with the dialect module,
+which needs nothing from pymavlink, and ``pymavlink.mavutil`` costs each of
+their starts two more dialects (``v10.all``, ``v20.development``), ``ssl``
+and pymavlink's expression helpers.
 """
 from __future__ import annotations
 
@@ -17,15 +23,27 @@ import os
 os.environ["MAVLINK20"] = "1"
 os.environ.setdefault("MAVLINK_DIALECT", "development")
 
-from pymavlink import mavutil  # noqa: E402
-
 from link.dialects import minirotor as mavlink  # noqa: E402
 
-mavutil.set_dialect("development")     # the base it extends; then the extended module replaces it
-mavutil.mavlink = mavlink
-mavutil.current_dialect = "minirotor"
-
 DIALECT = "minirotor"
+
+
+def _mavutil():
+    """``pymavlink.mavutil`` with :data:`mavutil.mavlink` pointed at the minirotor dialect."""
+    from pymavlink import mavutil
+
+    if mavutil.mavlink is not mavlink:
+        mavutil.set_dialect("development")     # the base it extends; then the extended module replaces it
+        mavutil.mavlink = mavlink
+        mavutil.current_dialect = "minirotor"
+    globals()["mavutil"] = mavutil             # later look-ups find it without this function
+    return mavutil
+
+
+def __getattr__(name: str):
+    if name == "mavutil":
+        return _mavutil()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def new_codec(system_id: int, component_id: int) -> "mavlink.MAVLink":

@@ -117,6 +117,7 @@ def main(argv=None, prog: str = "minirotor plant") -> int:
         # exists; "listening" then says the plant is ready
         from link.mavlink import new_codec
         from plant.lockstep import HilServer
+        import_numba_without_blas()
         from plant.model import Helicopter
 
         heli = Helicopter(sensors=args.sensors, seed=args.seed, home=args.home, wind=args.wind, rate_hz=args.rate)
@@ -138,6 +139,27 @@ def main(argv=None, prog: str = "minirotor plant") -> int:
           f"{c.duplicates} duplicates, {c.resent} re-sent, {c.malformed} malformed, "
           f"{c.unexpected} unexpected, {c.stale} stale datagrams", flush=True)
     return 0
+
+
+def import_numba_without_blas() -> None:
+    """Import numba's array-math registry with no BLAS, so that the plant's start does not import scipy.linalg.
+
+    numba loads its typing registries on the first kernel it compiles or loads from its cache, and
+    ``numba.np.arraymath`` asks at import whether a BLAS is there (``import scipy.linalg.cython_blas``):
+    scipy.linalg and what it pulls in (scipy's array-API layer, numpy.f2py) are about half a second of CPU
+    on every plant start.  The answer (``_HAVE_BLAS``) only chooses BLAS or a loop for the inner products
+    of numba's ``np.correlate``/``np.convolve``, which the plant's kernels (plant/dynamics, plant/imu) do
+    not call; ``np.dot`` and ``np.linalg`` ask for BLAS again when a kernel using them is compiled.  The
+    blocking entry is gone afterwards: a later ``import scipy.linalg`` (the hover trim's scipy.optimize)
+    works as before.  The same seed gives the same trajectory either way (tests/plant/test_process.py)."""
+    name = "scipy.linalg.cython_blas"
+    if name in sys.modules or "numba.np.arraymath" in sys.modules:
+        return                               # already imported: nothing left to save
+    sys.modules[name] = None                 # an ImportError for numba's check, before scipy.linalg is imported
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        del sys.modules[name]
 
 
 def exit_now(code: int) -> None:

@@ -241,3 +241,31 @@ def test_bad_options_are_usage_errors(bad):
     out = subprocess.run([sys.executable, "-m", "plant", "--plant-port", str(free_port()), *bad],
                          cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=30)
     assert out.returncode == 2 and "Traceback" not in out.stderr and out.stderr.strip()
+
+
+_START = """
+import hashlib, sys
+from plant.process import import_numba_without_blas
+if sys.argv[1] == "without":
+    import_numba_without_blas()
+from plant.model import Helicopter
+heli = Helicopter(sensors="report", seed=5, wind=(3.0, 250.0, 1.5))
+started_with_linalg = "scipy.linalg" in sys.modules
+heli.reset_hover()                   # the trim's scipy.optimize imports scipy.linalg after the start
+cmd = heli.hover_trim()
+frames = "".join(repr(heli.step(cmd)) for _ in range(480))
+print(started_with_linalg, hashlib.sha1(frames.encode()).hexdigest())
+"""
+
+
+def test_the_plant_starts_without_scipy_linalg_and_flies_the_same():
+    """plant.process loads numba's registries with no BLAS (no scipy.linalg at start): the same samples."""
+    out = {}
+    for how in ("without", "with"):
+        run = subprocess.run([sys.executable, "-c", _START, how], cwd=ROOT, env=ENV, capture_output=True,
+                             text=True, timeout=120)
+        assert run.returncode == 0, run.stderr
+        out[how] = run.stdout.split()
+    assert out["without"][0] == "False"
+    assert out["with"][0] == "True"          # numba's own BLAS check: what the plant's start is spared
+    assert out["without"][1] == out["with"][1]
