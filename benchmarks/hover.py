@@ -39,23 +39,16 @@ LIMITS = {"own_p95_m": 1.0, "own_alt_max_m": 1.0, "truth_margin_m": 1.0, "truth_
 
 def _gps_raw(tlog: Path):
     """(sim time s, lat, lon) of the vehicle's GPS_RAW_INT with a 3D fix; the time from the last time_boot_ms."""
-    from link.mavlink import mavutil
-    m = mavutil.mavlink_connection(str(tlog), notimestamps=False)
+    from gcs_tools import tlog as tlogs
     out, t_now = [], None
-    try:
-        while True:
-            msg = m.recv_match(type=["GPS_RAW_INT", "ATTITUDE", "GLOBAL_POSITION_INT", "SYSTEM_TIME"])
-            if msg is None:
-                break
-            if msg.get_srcComponent() != 1:
-                continue
-            tb = getattr(msg, "time_boot_ms", None)
-            if tb is not None:
-                t_now = tb / 1000.0
-            if msg.get_type() == "GPS_RAW_INT" and msg.fix_type >= 3 and t_now is not None:
-                out.append((t_now, msg.lat / 1e7, msg.lon / 1e7))
-    finally:
-        m.close()
+    for msg in tlogs.messages(tlog, ["GPS_RAW_INT", "ATTITUDE", "GLOBAL_POSITION_INT", "SYSTEM_TIME"]):
+        if msg.get_srcComponent() != 1:
+            continue
+        tb = getattr(msg, "time_boot_ms", None)
+        if tb is not None:
+            t_now = tb / 1000.0
+        if msg.get_type() == "GPS_RAW_INT" and msg.fix_type >= 3 and t_now is not None:
+            out.append((t_now, msg.lat / 1e7, msg.lon / 1e7))
     return np.array(out)
 
 

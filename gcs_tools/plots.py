@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 import pymap3d
 
-from link.mavlink import mavutil
 from link.units import FT_M, quat_from_mavlink, wrap_pi
 
+from . import tlog
 from .errors import FormatError
 from .mission import Home
 
@@ -81,22 +81,19 @@ def read_tlog(path: str | Path, target_system: int | None = None) -> FlightLog:
     p = Path(path)
     if not p.is_file():
         raise FormatError(f"no such tlog: {p}")
-    try:
-        mlog = mavutil.mavlink_connection(str(p), notimestamps=False)
-    except Exception as e:
-        raise FormatError(f"cannot open tlog {p}: {e}") from None
     types = ["ATTITUDE", "GLOBAL_POSITION_INT", "SIM_STATE", "HOME_POSITION", "NAMED_VALUE_FLOAT",
              "ATTITUDE_TARGET", "HEARTBEAT", "STATUSTEXT", "SYSTEM_TIME", "LOCAL_POSITION_NED"]
+    try:
+        mlog = tlog.messages(p, types)
+    except OSError as e:
+        raise FormatError(f"cannot open tlog {p}: {e}") from None
     att, pos, tru, tgt, txt = [], [], [], [], []
     named: dict[str, list] = {}
     home = None
     t_now = None
     sysid = target_system
     try:
-        while True:
-            m = mlog.recv_match(type=types)
-            if m is None:
-                break
+        for m in mlog:
             src, comp = m.get_srcSystem(), m.get_srcComponent()
             if sysid is None:
                 if m.get_type() == "HEARTBEAT" and comp == 1 and m.type != 6:   # 6 = MAV_TYPE_GCS
@@ -133,10 +130,7 @@ def read_tlog(path: str | Path, target_system: int | None = None) -> FlightLog:
             elif mt == "STATUSTEXT":
                 txt.append((t_now if t_now is not None else 0.0, m.text))
     finally:
-        try:
-            mlog.close()
-        except Exception:
-            pass
+        mlog.close()
     if sysid is None:
         raise FormatError(f"{p}: no vehicle HEARTBEAT in this tlog")
     log = FlightLog(_series(att), _series(pos), _series(tru), _series(tgt),

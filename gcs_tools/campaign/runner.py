@@ -54,19 +54,12 @@ def params_of(values: dict, fixed: dict) -> dict[str, float]:
 
 def truth_sha256(tlog: Path) -> tuple[str, int]:
     """SHA-256 over the payloads of every SIM_STATE (plant ground truth) in ``tlog``, in order; and their count."""
-    from link.mavlink import mavutil
+    from gcs_tools import tlog as tlogs
     h = hashlib.sha256()
     n = 0
-    f = mavutil.mavlink_connection(str(tlog))
-    try:
-        while True:
-            m = f.recv_match(type="SIM_STATE")
-            if m is None:
-                break
-            h.update(bytes(m.get_payload()))
-            n += 1
-    finally:
-        f.close()
+    for m in tlogs.messages(tlog, ["SIM_STATE"]):
+        h.update(bytes(m.get_payload()))
+        n += 1
     return h.hexdigest(), n
 
 

@@ -7,9 +7,9 @@ the same flight over seeds 1-8 and prints them).  Each seed is flown once; the t
 import pytest
 
 from benchmarks.hover import LIMITS, failures, fly
+from gcs_tools import tlog
 from gcs_tools._common import GCS_SYSTEM_ID
 from gcs_tools.linkstats import LinkCounter
-from link.mavlink import mavutil
 
 FIGURES = ("fig21_altitude.png", "fig22_speed.png", "fig23_orientation.png", "fig24_trajectory.png",
            "fig_attitude_truth.png")
@@ -45,9 +45,8 @@ def test_the_paced_script_received_every_frame_the_vehicle_sent(flights):
     # at speedup 0 the script paces the simulator (gcs_tools.demo): unpaced, the 60 Hz ATTITUDE and
     # 30 Hz SIM_STATE overflowed the reader's socket under load and a NAV_LAND's COMMAND_ACK was lost
     for seed, (d, _) in flights.items():
-        log = mavutil.mavlink_connection(str(d / "report-flight.tlog"))
         counter = LinkCounter()
-        while (m := log.recv_match()) is not None:
-            if m.get_srcSystem() != GCS_SYSTEM_ID and m.get_type() != "BAD_DATA":
+        for m in tlog.messages(d / "report-flight.tlog"):    # pymavlink's messages, read faster (test_gcs_tlog)
+            if m.get_srcSystem() != GCS_SYSTEM_ID:
                 counter.feed((m.get_srcSystem(), m.get_srcComponent()), m.get_seq())
         assert counter.received > 30_000 and counter.lost == 0, (seed, counter.received, counter.lost)
