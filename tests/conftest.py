@@ -9,8 +9,13 @@ as they are.
 from __future__ import annotations
 
 import os
+import sys
+from pathlib import Path
 
 import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("autopilot", "plant", "link", "gcs_tools", "benchmarks")
 
 
 def ci() -> bool:
@@ -63,3 +68,18 @@ def pytest_collection_modifyitems(session, config, items):
         path = item.nodeid.split("::", 1)[0]
         return rank.get(path.removeprefix("tests/"), len(rank))
     items.sort(key=key)          # stable: within a rank, collection order
+
+
+def pytest_sessionstart(session):
+    """The project's bytecode, written once for the run when PYTHONDONTWRITEBYTECODE is set.
+
+    Python only stops writing ``.pyc`` files under that variable; it still reads them.  Without them every
+    process the tests start (each ``minirotor sitl`` is three) compiles each module it imports from source:
+    about 0.1 s of CPU for the autopilot's, a quarter of its start.  ``compileall`` skips what is up to
+    date (the ``.pyc`` records its source's mtime and size); the files go to ``__pycache__`` (ignored by git).
+    The xdist workers find them written: the controller's session starts first."""
+    if not sys.dont_write_bytecode or hasattr(session.config, "workerinput"):
+        return
+    import compileall
+    for pkg in PACKAGES:
+        compileall.compile_dir(ROOT / pkg, quiet=1)

@@ -79,9 +79,10 @@ def write_synthetic_tlog(path, duration_s: float = 100.0, radius_m: float = 2.0,
     return home, target
 
 
-@pytest.fixture
-def synthetic_tlog(tmp_path):
-    path = tmp_path / "hover.tlog"
+@pytest.fixture(scope="module")
+def synthetic_tlog(tmp_path_factory):
+    """Written once per module (about a second): the tests only read it."""
+    path = tmp_path_factory.mktemp("synthetic") / "hover.tlog"
     home, target = write_synthetic_tlog(path)
     return path, home, target
 
