@@ -146,7 +146,7 @@ def import_numba_without_blas() -> None:
 
     numba loads its typing registries on the first kernel it compiles or loads from its cache, and
     ``numba.np.arraymath`` asks at import whether a BLAS is there (``import scipy.linalg.cython_blas``):
-    scipy.linalg and what it pulls in (scipy's array-API layer, numpy.f2py) are about half a second of CPU
+    scipy.linalg and what it pulls in (scipy's array-API layer, numpy.f2py) are about 0.3 s of CPU
     on every plant start.  The answer (``_HAVE_BLAS``) only chooses BLAS or a loop for the inner products
     of numba's ``np.correlate``/``np.convolve``, which the plant's kernels (plant/dynamics, plant/imu) do
     not call; ``np.dot`` and ``np.linalg`` ask for BLAS again when a kernel using them is compiled.  The
@@ -158,6 +158,8 @@ def import_numba_without_blas() -> None:
     sys.modules[name] = None                 # an ImportError for numba's check, before scipy.linalg is imported
     try:
         import numba.np.arraymath  # noqa: F401
+    except ImportError:
+        pass                                 # another numba layout: its kernels load as they would anyway
     finally:
         del sys.modules[name]
 
