@@ -82,4 +82,4 @@ def pytest_sessionstart(session):
         return
     import compileall
     for pkg in PACKAGES:
-        compileall.compile_dir(ROOT / pkg, quiet=1)
+        compileall.compile_dir(ROOT / pkg, quiet=2)     # a read-only tree: no .pyc, no noise
