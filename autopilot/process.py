@@ -17,6 +17,7 @@ import signal
 import sys
 import time
 from pathlib import Path
+from time import perf_counter
 
 from autopilot.io.plant_link import HeldSamples, PlantLink
 from autopilot.io.transports import PortInUse, open_transport
@@ -126,14 +127,19 @@ class Autopilot:
 
     def send(self, outgoing, now_wall: float) -> None:
         """Queue frames on their links; :meth:`flush` sends them after this loop iteration."""
+        if not outgoing:
+            return
         logged = set()
+        links, encode, tlog = self.links, self.services.encode, self.tlog.write
+        t_us = wall_us_epoch()                     # one record time for what this call sends
         for o in outgoing:
-            link = self.links.get(o.link_id)
+            link = links.get(o.link_id)
             if link is not None:
-                link.send(self.services.encode(o), o.addr, now_wall)
-                if id(o.msg) not in logged:        # one record per message, however many links it went to
-                    logged.add(id(o.msg))
-                    self.tlog.write(wall_us_epoch(), o.msg.get_msgbuf())
+                link.send(encode(o), o.addr, now_wall)
+                m = id(o.msg)
+                if m not in logged:        # one record per message, however many links it went to
+                    logged.add(m)
+                    tlog(t_us, o.msg.get_msgbuf())
 
     def flush(self, now_wall: float | None = None) -> None:
         """Send what is queued: the plant's replies at once; the ground stations' frames at most every
@@ -159,26 +165,27 @@ class Autopilot:
         hold = self.services.hold
         if hold.active or self.held.queue:
             msgs = self.held.gate(msgs, hold.admits)     # the script lockstep keeps later samples back
+        vehicle, reply, services = self.vehicle, self.plant.reply, self.services
+        exit_after = self.args.exit_after
         for m in msgs:                  # PlantLink.receive: hil samples (the HIL_* frames) or pymavlink messages
             kind = type(m)
             if kind is SensorSample:
-                sample = m
+                t_us = self.t_us = m.t_us
                 if self._first_sample_wall is None:
-                    self._first_sample_wall, self._first_sample_us = now_wall, sample.t_us
-                self.t_us = sample.t_us
-                self.plant.reply(self.vehicle.on_sensor(sample, time.perf_counter))
-                if self.vehicle.report_due:          # the scheduler's telemetry task (at most 60 Hz)
+                    self._first_sample_wall, self._first_sample_us = now_wall, t_us
+                reply(vehicle.on_sensor(m, perf_counter))
+                if vehicle.report_due:          # the scheduler's telemetry task (at most 60 Hz)
                     # the snapshot only when a stream is due (building it costs more than the tick)
-                    snap = self.edge.snapshot() if self.t_us >= self.services.streams.next_due_us() else None
-                    self.send(self.services.tick(self.t_us, snap, transfer_us=wall_us(now_wall)), now_wall)
-                if self.vehicle.has_events():
+                    snap = self.edge.snapshot() if t_us >= services.streams.next_due_us() else None
+                    self.send(services.tick(t_us, snap, transfer_us=wall_us(now_wall)), now_wall)
+                if vehicle.has_events():
                     self.flush_vehicle_events(now_wall)
-                if self.args.exit_after is not None and self.t_us >= self.args.exit_after * 1e6:
+                if exit_after is not None and t_us >= exit_after * 1e6:
                     self.running = False
             elif kind is GpsSample:
-                self.vehicle.on_gps(m)
+                vehicle.on_gps(m)
             elif m.get_type() == "SIM_STATE":
-                self.vehicle.on_truth(m)
+                vehicle.on_truth(m)
         if hold.active:
             self.send(self.services.hold_due(self.t_us, self.next_sample_us()), now_wall)
 

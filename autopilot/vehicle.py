@@ -43,6 +43,7 @@ DENIED, TEMP_REJECTED = Outcome.DENIED, Outcome.TEMPORARILY_REJECTED
 ActuatorCommand = hil.ActuatorCommand
 isfinite = math.isfinite
 _ZERO3 = (0.0, 0.0, 0.0)
+_new = tuple.__new__
 
 
 def _non_finite(*values) -> bool:
@@ -175,7 +176,7 @@ class Vehicle:
         else:
             armed = self.armed
             sw, thr = o.swash, o.throttle if armed else 0.0
-            cmd = ActuatorCommand(t_us, sw, o.tail, thr, armed)
+            cmd = _new(ActuatorCommand, (t_us, sw, o.tail, thr, armed))     # ActuatorCommand(...), no frame
             if not (len(sw) == 3 and isfinite(sw[0]) and isfinite(sw[1]) and isfinite(sw[2])
                     and isfinite(o.tail) and isfinite(thr)):
                 self._fault("outputs", "non-finite servo command")

@@ -113,7 +113,7 @@ class Calibrations:
         roll, pitch, yaw = e.euler_rad
         euler = (roll - tx, pitch - ty, yaw)
         q = estimation.euler_to_quat(euler)
-        return dataclasses.replace(e, euler_rad=euler, quat=tuple(float(c) for c in q))
+        return e._replace(euler_rad=euler, quat=tuple(float(c) for c in q))
 
     # ---- gyro --------------------------------------------------------------------------------
 

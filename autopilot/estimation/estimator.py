@@ -21,6 +21,7 @@ __all__ = ["Estimator"]
 
 _ZERO3 = (0.0, 0.0, 0.0)
 _ID = (0.0, 0.0, 0.0, 1.0)
+_new = tuple.__new__          # AttitudeEstimate(...) without the NamedTuple's Python __new__ (every sample)
 
 
 def _vec3(v, nonzero: bool):
@@ -128,7 +129,7 @@ class Estimator:
         self.state = st
         self._t_us = t
         self._pending_reset = None
-        est = AttitudeEstimate(t, quat, euler, rates, bias, True)
+        est = _new(AttitudeEstimate, (t, quat, euler, rates, bias, True))
         self._last = est
         return est
 

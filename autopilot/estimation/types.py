@@ -1,15 +1,15 @@
 """The estimator contract: the estimate every estimator returns and the EST_TYPE selector."""
 from __future__ import annotations
 
-from dataclasses import dataclass
 from enum import IntEnum
+from typing import NamedTuple
 
 __all__ = ["AttitudeEstimate", "EST_TYPE", "EST_NAMES"]
 
 
-@dataclass(frozen=True, slots=True)
-class AttitudeEstimate:
-    """One attitude estimate.
+class AttitudeEstimate(NamedTuple):
+    """One attitude estimate (immutable; a NamedTuple: one is built every sample, at a fifth of a frozen
+    dataclass's cost; ``est._replace(...)`` for a changed copy).
 
     t_us : sample time (integer microseconds, the sensor sample's ``time_usec``).
     quat : scalar-last (x, y, z, w) with T_IB = A(q) (NED -> FRD), q4 >= 0 not guaranteed.

@@ -72,9 +72,23 @@ class Link:
 
     def send(self, data: bytes, addr=None, now_wall: float = 0.0) -> None:
         """Queue a frame for ``addr`` (a reply) or for every current listener (a stream or event)."""
-        targets = [None] if self.stream else ([addr] if addr is not None else self.targets(now_wall))
-        for target in targets:
-            self.outbox.setdefault(target, []).append(data)
+        if self.stream:
+            target = None
+        elif addr is not None:
+            target = addr
+        elif self.peers:                       # streams to every current listener
+            for target in self.targets(now_wall):
+                self.outbox.setdefault(target, []).append(data)
+            return
+        elif self.default_peer is not None:     # udpout, nobody else heard: the common case, several a sample
+            target = self.default_peer
+        else:
+            return
+        frames = self.outbox.get(target)
+        if frames is None:
+            self.outbox[target] = [data]
+        else:
+            frames.append(data)
 
     def flush(self) -> None:
         """Send the queued frames, several to a datagram (at most MAX_DATAGRAM bytes, whole frames); on a

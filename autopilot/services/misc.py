@@ -148,6 +148,8 @@ class MiscService:
 
     def tick(self, t_us: int) -> list:
         """The override's timeout and the RC failsafe (see :mod:`autopilot.services.sticks`)."""
+        if self.rc.last_us is None:           # no stick input ever: nothing to time out (every tick, 60 Hz)
+            return []
         s = self.snapshot()
         m = modes.decode(s.custom_mode)
         act = self.rc.tick(t_us, m.name if m is not None else None, s.armed,

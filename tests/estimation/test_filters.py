@@ -1,5 +1,4 @@
 """The Estimator contract: every EST_TYPE converges, rejects bad samples, resets; the MEKF's figures."""
-import dataclasses
 import math
 
 import numpy as np
@@ -86,8 +85,9 @@ def test_bad_samples_are_skipped_never_nan(typ, study_log):
 
 def test_estimate_is_frozen_and_enum_values():
     e = AttitudeEstimate(1, (0, 0, 0, 1), (0, 0, 0), (0, 0, 0), (0, 0, 0), True)
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    with pytest.raises(AttributeError):          # immutable (a NamedTuple; a frozen dataclass raised its subclass)
         e.valid = False
+    assert e._replace(valid=False).valid is False and e.valid is True
     assert [int(t) for t in EST_TYPE] == list(range(7))
     with pytest.raises(TypeError):
         make_estimator(EST_TYPE.MEKF, rate_hz=120.0, mag_ref_ned=MAG_I, declination_rad=DECL, no_such_gain=1)
