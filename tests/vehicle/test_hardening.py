@@ -168,8 +168,7 @@ def test_level_calibration_stores_a_persisted_trim_that_the_controller_flies(tmp
     assert flown.euler_rad[1] == pytest.approx(e.euler_rad[1] - f.v.p["AHRS_TRIM_Y"])
     assert f.edge.snapshot().roll_rad == flown.euler_rad[0]
     # a vehicle standing 15 deg off level is not calibrated level
-    f.v.att.estimate = e.__class__(**{**{k: getattr(e, k) for k in e.__dataclass_fields__},
-                                  "euler_rad": (math.radians(15), 0.0, 0.0)})
+    f.v.att.estimate = e._replace(euler_rad=(math.radians(15), 0.0, 0.0))
     result, reason = f.v.calibrate(Calibration.LEVEL)
     assert result == FAILED and "not standing level" in reason
     assert f.v.p["AHRS_TRIM_X"] == pytest.approx(roll)
