@@ -36,30 +36,21 @@ _WASH_TAU_S = 0.2
 
 
 class NoiseBlock:
-    """Standard normal rows of width ``k``, drawn ``BLOCK`` rows at a time, as Python lists.
+    """Standard normal rows of width ``k``, drawn ``BLOCK`` rows at a time, read by the kernels by index.
 
-    A block is kept as one flat list (one object for the garbage collector, not
-    one per row: a block of row lists made the collector's full pass over the
+    A block is one flat array (one object for the garbage collector, not one per
+    row: a block of row lists made the collector's full pass over the
     interpreter's ~80 000 objects come every few thousand samples).
     """
 
     def __init__(self, rng: np.random.Generator, k: int):
         self.rng, self.k = rng, k
-        self.flat: list = []
-        self.arr = np.zeros(0)         # the block as an array, for a kernel (:meth:`row`)
+        self.arr = np.zeros(0)         # the block, rows one after the other
         self.i = 0
 
-    def next(self) -> list:
-        i, k = self.i, self.k
-        if i >= len(self.flat):
-            self.flat = self.rng.standard_normal((BLOCK, k)).ravel().tolist()
-            i = 0
-        self.i = i + k
-        return self.flat[i:i + k]
-
     def ready(self) -> int:
-        """``next`` for a kernel: the index in ``arr`` where the next row starts (the same draws as ``next``;
-        one block is read one way only), not yet taken (the caller adds ``k`` to ``i`` if it takes it)."""
+        """The index in ``arr`` where the next row starts (a new block drawn when this one is used up), not yet
+        taken: the caller adds ``k`` to ``i`` if it takes it."""
         if self.i >= len(self.arr):
             self.arr = self.rng.standard_normal((BLOCK, self.k)).ravel()
             self.i = 0
