@@ -326,7 +326,6 @@ class Helicopter:
                 sk[i, 3] = 0.0
             else:
                 sk[i, 3:] = (1.0, a[0], a[1])
-        o = self._out
         self._contacts_done(self._kernel(CONTACTS, True, self.dt).tolist(), first)
 
     def _kernel(self, mode: int, ground: bool, h: float) -> np.ndarray:
