@@ -16,11 +16,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from link import geo, swashplate
 from link.hil import ActuatorCommand, SensorSample, TruthState, sample_time_us, DEFAULT_GPS_RATE_HZ
 from plant import dynamics as dyn
+from plant.actuation import (ACTUATE, ACTUATE_RK4, A_GOV_INT, A_JITTER, A_LINK, A_N, A_OM_T, A_Q_ENG, A_SERVO,
+                             A_TURB, CONTACTS, O_GOV_DRAWN, O_N, O_U, RK4, advance)
 from plant.params import (G_M_S2, ISA_LAPSE_K_M, ISA_P0_PA, ISA_T0_K, R_AIR, SENSOR_PROFILES, TREX600,
                           TURB_LENGTH_M, TURB_V_REF_MIN_M_S, HeliParams)
 from plant.sensors import ALL_FIELDS, SENSE_CONSTANTS, Gps, Imu, NoiseBlock
@@ -41,130 +42,6 @@ def unmix_fast(ch1: float, ch2: float, ch6: float) -> tuple[float, float, float]
             _U[2][0] * ch1 + _U[2][1] * ch2 + _U[2][2] * ch6)
 
 
-# the actuator state array (Helicopter._act) and the model's part of the kernels' output (after dyn.OUT_N)
-_A_SERVO, _A_LINK, _A_TURB, _A_JITTER, _A_OM_T, _A_GOV_INT, _A_Q_ENG, _A_RING = 0, 4, 8, 11, 12, 13, 14, 15
-_A_N = 16
-_O_U, _O_GOV_DRAWN = dyn.OUT_N, dyn.OUT_N + 9
-_O_N = dyn.OUT_N + 10
-
-
-@njit(cache=True)
-def _actuate(c0, c1, c2, c3, thr, a, ring, k, zt, izt, zg, izg, rho, out):
-    """One period's servos, wind and governor: the inputs ``u`` held over the period (plant.dynamics), written
-    to ``out[_O_U:_O_U + 9]``; ``out[_O_GOV_DRAWN]`` 1 if the governor's jitter took its noise ``zg[izg]``.
-
-    ``c0 .. c3`` the commanded ch1, ch2, ch6, tail, ``thr`` the throttle (0 disarmed); ``a`` the state
-    (``_A_*``, updated in place), ``ring`` the servos' transport delay (a row per sample), ``k`` the constants
-    (:meth:`Helicopter._constants`), ``zt[izt:izt + 3]`` the turbulence's noise, ``rho`` the air density.
-    The servos: travel, transport delay, dead band, rate limit, linkage slop; the turbulence: first-order
-    Gauss-Markov; the ESC governor: droop, jitter, ramp, PI with the motor's torque and power limits.
-    IEEE arithmetic in the written order (numba, no fastmath).
-    """
-    (trv, db, half_slop, thr_min, thr_nom, thr_top, om_nom, droop, ramp_dt, q_max, p_max, ki, kp, col_mid, col_half,
-     k_cyc, tr_mid, tr_half, st0, st1, st2, st3, ph, kk0, kk1, kk2, ws0, ws1, ws2, jit_phi, jit_kick, dt, gust_on,
-     u00, u01, u02, u10, u11, u12, u20, u21, u22) = k
-    # servos: travel, transport delay, rate limit
-    tg = (trv if c0 > trv else (-trv if c0 < -trv else c0),
-          trv if c1 > trv else (-trv if c1 < -trv else c1),
-          trv if c2 > trv else (-trv if c2 < -trv else c2),
-          trv if c3 > trv else (-trv if c3 < -trv else c3))
-    nd = ring.shape[0]
-    if nd:
-        j = int(a[_A_RING])
-        old = (ring[j, 0], ring[j, 1], ring[j, 2], ring[j, 3])
-        for i in range(4):
-            ring[j, i] = tg[i]
-        a[_A_RING] = (j + 1) % nd
-        tg = old
-    # digital servos: no move inside the dead band, rate limit; then the linkage slop
-    sts = (st0, st1, st2, st3)
-    for i in range(4):
-        lim = sts[i]
-        x = a[_A_SERVO + i]
-        dx = tg[i] - x
-        if dx > db or dx < -db:
-            x += lim if dx > lim else (-lim if dx < -lim else dx)
-            a[_A_SERVO + i] = x
-        if a[_A_LINK + i] > x + half_slop:
-            a[_A_LINK + i] = x + half_slop
-        elif a[_A_LINK + i] < x - half_slop:
-            a[_A_LINK + i] = x - half_slop
-    # environment
-    if gust_on != 0.0:
-        a[_A_TURB] = a[_A_TURB] * ph + kk0 * zt[izt]
-        a[_A_TURB + 1] = a[_A_TURB + 1] * ph + kk1 * zt[izt + 1]
-        a[_A_TURB + 2] = a[_A_TURB + 2] * ph + kk2 * zt[izt + 2]
-    wn, we, wd = ws0 + a[_A_TURB], ws1 + a[_A_TURB + 1], ws2 + a[_A_TURB + 2]
-    # ESC governor (discrete, once per sample)
-    om = out[16]
-    drawn = 0.0
-    if thr < thr_min:
-        a[_A_OM_T] = 0.0
-        a[_A_GOV_INT] = 0.0
-        q_eng = 0.0
-    else:
-        om_cmd = (1.2 if thr > thr_top else thr / thr_nom) * om_nom
-        # droop under load and head-speed jitter (a Gauss-Markov wander of the set speed)
-        jit = a[_A_JITTER] * jit_phi + jit_kick * zg[izg]
-        a[_A_JITTER] = jit
-        drawn = 1.0
-        # the droop follows the governor's integral (the steady load), not its fast proportional part
-        om_cmd = om_cmd * (1.0 + jit) - droop * a[_A_GOV_INT]
-        om_t = a[_A_OM_T]
-        if om_cmd > om_t:
-            base = om_t if om_t > 0.0 else om   # re-engage at the current speed
-            b = base + ramp_dt
-            om_t = b if b < om_cmd else om_cmd
-        else:
-            om_t = om_cmd
-        a[_A_OM_T] = om_t
-        err = om_t - om
-        pm = p_max / (1.0 if 1.0 > om else om)
-        qmax = pm if pm < q_max else q_max
-        gi = a[_A_GOV_INT] + ki * err * dt
-        q_eng = kp * err + gi
-        if q_eng > qmax:
-            q_eng = qmax
-        elif q_eng < 0.0:
-            q_eng = 0.0
-        else:
-            a[_A_GOV_INT] = gi
-    a[_A_Q_ENG] = q_eng
-    l0, l1, l2 = a[_A_LINK], a[_A_LINK + 1], a[_A_LINK + 2]
-    u_col = u00 * l0 + u01 * l1 + u02 * l2            # unmix_fast
-    u_lon = u10 * l0 + u11 * l1 + u12 * l2
-    u_lat = u20 * l0 + u21 * l1 + u22 * l2
-    u = (col_mid + col_half * u_col, -k_cyc * u_lon, k_cyc * u_lat, tr_mid + tr_half * a[_A_LINK + 3], q_eng,
-         wn, we, wd, rho)
-    for i in range(9):
-        out[_O_U + i] = u[i]
-    out[_O_GOV_DRAWN] = drawn
-    return u
-
-
-ACTUATE, ACTUATE_RK4, RK4, CONTACTS = 0, 1, 2, 3       # what _advance does
-
-
-@njit(cache=True)
-def _advance(mode, c0, c1, c2, c3, thr, a, ring, k, zt, izt, zg, izg, rho, s, ground, skids, c, h, out):
-    """The model's one kernel, into ``out`` (``s``, the state at the period's start as a tuple, first):
-    ``ACTUATE`` :func:`_actuate`; ``ACTUATE_RK4`` then an RK4 step with its contacts
-    (plant.dynamics._rk4_contact, the skids if ``ground``); ``RK4`` that step alone, with the inputs
-    ``_actuate`` left in ``out``; ``CONTACTS`` the contacts of ``s`` alone (plant.dynamics._contacts)."""
-    for i in range(19):
-        out[i] = s[i]
-    if mode == ACTUATE or mode == ACTUATE_RK4:
-        u = _actuate(c0, c1, c2, c3, thr, a, ring, k, zt, izt, zg, izg, rho, out)
-    else:
-        u = (out[_O_U], out[_O_U + 1], out[_O_U + 2], out[_O_U + 3], out[_O_U + 4], out[_O_U + 5], out[_O_U + 6],
-             out[_O_U + 7], out[_O_U + 8])
-    if mode == ACTUATE_RK4 or mode == RK4:
-        dyn._rk4_contact(s, u, ground, skids, c, h, ground, out)
-    elif mode == CONTACTS:
-        dyn._contacts(out, skids, c, out)
-    return out
-
-
 class Helicopter:
     """A T-Rex 600 class helicopter at ``home`` (lat, lon, alt AMSL m, heading deg)."""
 
@@ -182,7 +59,7 @@ class Helicopter:
                                  (self.profile.gps_rate_hz or DEFAULT_GPS_RATE_HZ))
         self.f = dyn.make_derivative(P)
         self._skids = self.f.skids.copy()          # the skid points and their anchors, as the kernels read them
-        self._out = np.zeros(_O_N)                 # the kernels' output (dyn.OUT_*, then _O_*)
+        self._out = np.zeros(O_N)                 # the kernels' output (dyn.OUT_*, then _O_*)
         self._cos_crash_tilt = math.cos(P.CRASH_TILT_RAD)
         ss = np.random.SeedSequence(int(seed))
         rng_turb, rng_imu, rng_gps, rng_gov = (np.random.default_rng(c) for c in ss.spawn(4))
@@ -217,8 +94,8 @@ class Helicopter:
         self._cm = np.array([float(v) for v in c.values()])     # the model's constants of plant.sensors._sense
         self.reset_on_ground()
         # load the kernel from numba's cache (or compile it) now, on scratch data, not in the first step
-        _advance(ACTUATE, 0.0, 0.0, 0.0, 0.0, 0.0, self._act.copy(), self._ring.copy(), self._k, np.zeros(3), 0,
-                 np.zeros(1), 0, 1.2, tuple(self.s), False, self._skids.copy(), self.f.c, self.dt, np.zeros(_O_N))
+        advance(ACTUATE, 0.0, 0.0, 0.0, 0.0, 0.0, self._act.copy(), self._ring.copy(), self._k, np.zeros(3), 0,
+                 np.zeros(1), 0, 1.2, tuple(self.s), False, self._skids.copy(), self.f.c, self.dt, np.zeros(O_N))
 
     # ------------------------------------------------------------------ resets
     def _reset_common(self, state, servo, om_target, q_int):
@@ -230,13 +107,13 @@ class Helicopter:
         self._k = self._constants()
         self._air = dyn.isa(self.home[2] - state[2])
         nd = int(round(self.P.SERVO_DELAY_S * self.rate_hz))
-        # the servos, the wind's turbulence and the governor (the kernel _actuate's state, see _A_*): servo
+        # the servos, the wind's turbulence and the governor (the kernel actuate's state, see _A_*): servo
         # output arms ch1, ch2, ch6, tail, the same after the slop (what the head sees), turbulence NED,
         # governor jitter, target speed, integral and motor torque; then the transport delay's ring
-        a = self._act = np.zeros(_A_N)
-        a[_A_SERVO:_A_SERVO + 4] = servo
-        a[_A_LINK:_A_LINK + 4] = servo
-        a[_A_OM_T], a[_A_GOV_INT], a[_A_Q_ENG] = om_target, q_int, q_int
+        a = self._act = np.zeros(A_N)
+        a[A_SERVO:A_SERVO + 4] = servo
+        a[A_LINK:A_LINK + 4] = servo
+        a[A_OM_T], a[A_GOV_INT], a[A_Q_ENG] = om_target, q_int, q_int
         self._ring = np.array([[float(x) for x in servo]] * nd).reshape(nd, 4)
         self.psi = 0.0
         self.anchors = None
@@ -329,8 +206,8 @@ class Helicopter:
         self._contacts_done(self._kernel(CONTACTS, True, self.dt).tolist(), first)
 
     def _kernel(self, mode: int, ground: bool, h: float) -> np.ndarray:
-        """:func:`_advance` without the actuators (``RK4`` or ``CONTACTS`` at the state now)."""
-        return _advance(mode, 0.0, 0.0, 0.0, 0.0, 0.0, self._act, self._ring, self._k, self._turb_noise.arr, 0,
+        """:func:`advance` without the actuators (``RK4`` or ``CONTACTS`` at the state now)."""
+        return advance(mode, 0.0, 0.0, 0.0, 0.0, 0.0, self._act, self._ring, self._k, self._turb_noise.arr, 0,
                         self._gov_noise.arr, 0, 0.0, tuple(self.s), ground, self._skids, self.f.c, h, self._out)
 
     def _no_contacts(self):
@@ -406,7 +283,7 @@ class Helicopter:
         s[13] = s[14] = s[15] = s[16] = s[17] = s[18] = 0.0
 
     def _constants(self) -> np.ndarray:
-        """The parameters :func:`_actuate` reads, bound once, in its order."""
+        """The parameters :func:`actuate` reads, bound once, in its order."""
         P, dt = self.P, self.dt
         return np.array([P.SERVO_TRAVEL, P.SERVO_DEADBAND, 0.5 * P.SERVO_SLOP, P.THR_MIN, P.THR_NOM, 1.2 * P.THR_NOM,
                          P.MR_OMEGA_NOM, P.GOV_DROOP_RAD_S_NM, P.GOV_RAMP_RAD_S2 * dt, P.MOTOR_Q_MAX_NM,
@@ -416,13 +293,13 @@ class Helicopter:
                          1.0 if self.gust > 0.0 else 0.0, *(x for row in _U for x in row)], dtype=float)
 
     # the actuator state's views (the kernel's array, see _reset_common)
-    servo = property(lambda self: self._act[_A_SERVO:_A_SERVO + 4].tolist(), doc="servo output arms ch1 ch2 ch6 tail")
-    linkage = property(lambda self: self._act[_A_LINK:_A_LINK + 4].tolist(), doc="the servos after the slop")
-    turb = property(lambda self: self._act[_A_TURB:_A_TURB + 3].tolist(), doc="turbulence, NED, m/s")
-    jitter = property(lambda self: float(self._act[_A_JITTER]), doc="governor set-speed jitter, fraction")
-    om_target = property(lambda self: float(self._act[_A_OM_T]), doc="governor target speed, rad/s")
-    gov_int = property(lambda self: float(self._act[_A_GOV_INT]), doc="governor integral, N m")
-    q_eng = property(lambda self: float(self._act[_A_Q_ENG]), doc="motor torque, N m")
+    servo = property(lambda self: self._act[A_SERVO:A_SERVO + 4].tolist(), doc="servo output arms ch1 ch2 ch6 tail")
+    linkage = property(lambda self: self._act[A_LINK:A_LINK + 4].tolist(), doc="the servos after the slop")
+    turb = property(lambda self: self._act[A_TURB:A_TURB + 3].tolist(), doc="turbulence, NED, m/s")
+    jitter = property(lambda self: float(self._act[A_JITTER]), doc="governor set-speed jitter, fraction")
+    om_target = property(lambda self: float(self._act[A_OM_T]), doc="governor target speed, rad/s")
+    gov_int = property(lambda self: float(self._act[A_GOV_INT]), doc="governor integral, N m")
+    q_eng = property(lambda self: float(self._act[A_Q_ENG]), doc="motor torque, N m")
 
     def step(self, cmd: ActuatorCommand, truth: bool = True):
         """Advance one sensor period with ``cmd`` at the servo inputs.
@@ -442,10 +319,10 @@ class Helicopter:
         ground = s0[2] > GROUND_ZONE_D
         c0, c1, c2 = cmd.swash
         h = dt / self.n_sub
-        ol = _advance(ACTUATE_RK4 if integrate else ACTUATE, float(c0), float(c1), float(c2), float(cmd.tail),
+        ol = advance(ACTUATE_RK4 if integrate else ACTUATE, float(c0), float(c1), float(c2), float(cmd.tail),
                       float(cmd.throttle) if cmd.armed else 0.0, self._act, self._ring, self._k, zt.arr, izt, zg.arr,
                       izg, self._air[2], tuple(s0), ground, self._skids, self.f.c, h, o).tolist()
-        zg.i += int(ol[_O_GOV_DRAWN])
+        zg.i += int(ol[O_GOV_DRAWN])
         if integrate:
             for j in range(self.n_sub):
                 if j:
@@ -462,7 +339,7 @@ class Helicopter:
             R = ol[_OUT_R:_OUT_R + 9]
         else:
             R = dyn.rot_body_to_ned(*self.s[6:10])
-        wn, we, wd, q_eng = ol[_O_U + 5], ol[_O_U + 6], ol[_O_U + 7], ol[_O_U + 4]
+        wn, we, wd, q_eng = ol[O_U + 5], ol[O_U + 6], ol[O_U + 7], ol[O_U + 4]
         rate_hz = self.rate_hz
         s = self.s
         self.k = k = self.k + 1

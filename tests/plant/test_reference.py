@@ -41,10 +41,10 @@ def test_same_seed_twice_is_identical():
 def test_the_step_compiles_nothing():
     """The compiled kernels are loaded when the plant is built; a run (ground, spin-up, hover) adds no
     signature to them (a new one would be a compile of seconds inside the 120 Hz path)."""
-    from plant import model, sensors
+    from plant import actuation, sensors
     from plant.model import Helicopter
     Helicopter(sensors="report")
-    kernels = (model._advance, sensors._sense)
+    kernels = (actuation.advance, sensors._sense)
     before = [len(k.signatures) for k in kernels]
     run("report", 120.0, 3)
     run("ideal", 200.0, 3)
