@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from link import geo, swashplate
-from link.hil import ActuatorCommand, SensorSample, TruthState, sample_time_us, DEFAULT_GPS_RATE_HZ
+from link.hil import ActuatorCommand, SensorSample, TruthState, DEFAULT_GPS_RATE_HZ
 from plant import dynamics as dyn
 from plant.actuation import (ACTUATE, ACTUATE_RK4, A_GOV_INT, A_JITTER, A_LINK, A_N, A_OM_T, A_Q_ENG, A_SERVO,
                              A_TURB, CONTACTS, O_GOV_DRAWN, O_N, O_U, RK4, advance)
@@ -136,7 +136,6 @@ class Helicopter:
     def reset_hover(self, alt_m: float = 9.144):
         """Hovering trimmed with the CG ``alt_m`` above home (30 ft by default), rotor at speed."""
         tr = self._solve_trim()
-        P = self.P
         q = dyn.quat_from_euler(tr["roll"], tr["pitch"], math.radians(self.home[3]))
         st = (0.0, 0.0, -alt_m, 0.0, 0.0, 0.0, *q, 0.0, 0.0, 0.0,
               tr["a1"], tr["b1"], tr["vi"], tr["om"], tr["c1"], tr["d1"])

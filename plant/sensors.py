@@ -28,7 +28,7 @@ from numba import njit
 from link.hil import GpsSample
 from plant.dynamics import OUT_N
 from plant.imu import InertialSensors, _block
-from plant.params import G_M_S2, ISA_LAPSE_K_M, ISA_P0_PA, ISA_T0_K, R_AIR, SensorProfile
+from plant.params import G_M_S2, SensorProfile
 
 BLOCK = 2048
 ALL_FIELDS = 0x1FFF

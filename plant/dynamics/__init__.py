@@ -373,7 +373,7 @@ def _contacts(x, skids, c, out):
     rotation of ``x`` (from ``OUT_R``), the worst sink speed, the count, and ``OUT_SAME``: 1 when the points
     in contact are those anchored in ``skids`` and each stretch is surely inside its limit (``dn^2 + de^2 <
     lim^2 (1 - 1e-9)``: then ``hypot(dn, de) < lim`` within any rounding; the caller keeps the anchors)."""
-    n, e, d, vn, ve, vd, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5], x[10], x[11], x[12]
+    n, e, d, vd, p, q, r = x[0], x[1], x[2], x[5], x[10], x[11], x[12]
     r0, r1, r2, r3, r4, r5, r6, r7, r8 = _rot_body_to_ned(x[6], x[7], x[8], x[9])
     out[OUT_R] = r0; out[OUT_R + 1] = r1; out[OUT_R + 2] = r2
     out[OUT_R + 3] = r3; out[OUT_R + 4] = r4; out[OUT_R + 5] = r5
