@@ -49,6 +49,45 @@ def test_connect_udpin_listens_where_the_vehicle_sends():
         v.close()
 
 
+def test_every_frame_of_one_datagram_is_taken(tmp_path):
+    """The reader parses whole datagrams: several frames, bad bytes and an unknown id in one."""
+    from link.mavlink import new_codec
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    c = new_codec(7, 1)
+    hb = mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_HELICOPTER, mavlink.MAV_AUTOPILOT_GENERIC, 0, 0,
+                                           mavlink.MAV_STATE_STANDBY, 3).pack(c)
+    unknown = bytearray(mavlink.MAVLink_system_time_message(0, 0).pack(c))
+    unknown[7:10] = (60000).to_bytes(3, "little")                  # a message id the dialect lacks
+    frames = [hb, b"\x01\x02junk", bytes(unknown),
+              mavlink.MAVLink_attitude_message(1500, 0.0, 0.0, 0.5, 0, 0, 0).pack(c),
+              mavlink.MAVLink_named_value_float_message(1500, b"alt_des", 9.0).pack(c),
+              mavlink.MAVLink_statustext_message(4, b"one datagram", 0, 0).pack(c)]
+    v = Vehicle.open(f"udpin:127.0.0.1:{port}", tlog=tmp_path / "x.tlog")
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as peer:
+        peer.bind(("127.0.0.1", 0))
+        peer.settimeout(3.0)
+        try:
+            peer.sendto(b"".join(frames), ("127.0.0.1", port))
+            v.wait_connected(5.0)
+            v.wait_until(lambda v: v.last_statustext == "one datagram", 5)
+            assert v.target_system == 7 and v.sim_time_s == 1.5
+            assert v.attitude.yaw_rad == pytest.approx(0.5) and v.named_values["alt_des"].value == 9.0
+            assert (v.link_stats.received, v.link_stats.lost) == (5, 0)       # the unknown frame counts too
+            back = new_codec(1, 1).parse_buffer(peer.recvfrom(65536)[0])      # udpin answers the sender
+            assert back and back[0].get_type() == "HEARTBEAT" and back[0].get_srcSystem() == 255
+        finally:
+            v.close()
+    mlog = mavutil.mavlink_connection(str(tmp_path / "x.tlog"))
+    got = []
+    while (m := mlog.recv_match()) is not None:
+        if m.get_srcSystem() == 7:
+            got.append(m.get_type())
+    mlog.close()
+    assert got == ["HEARTBEAT", "ATTITUDE", "NAMED_VALUE_FLOAT", "STATUSTEXT"]
+
+
 def test_no_vehicle_is_a_clear_error():
     with FakeVehicle(silent=True) as fake:
         t0 = time.monotonic()
