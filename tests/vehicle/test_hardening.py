@@ -47,7 +47,7 @@ def hovering(tmp_path_factory):
 
 
 def test_infinite_values_are_refused_by_the_vehicle_too(hovering):
-    f, v = hovering, hovering.v
+    v = hovering.v
     lat, lon, alt = v.origin
     mode, heading = v.guidance.mode, v.guidance.heading
     for args in ((lat, lon, alt + 10, math.inf, None, True), (lat, lon, math.inf, None, None, True),
