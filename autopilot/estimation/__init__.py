@@ -10,7 +10,7 @@ from __future__ import annotations
 from ._inputs import EstimationInputError
 from .estimator import Estimator
 from .gyro_tilt_compass import GyroTiltCompass
-from .mekf import Mekf
+from .mekf_estimator import Mekf
 from .prefilter import ACCEL_TAU_S, GYRO_TAU_S, MAG_TAU_S, FirstOrderLag, lag_filter
 from .q_method import davenport_K, q_method, wahba_loss
 from .quest import quest
