@@ -115,7 +115,7 @@ class Autopilot:
         self._status_sim = 0
         self._wall_heartbeat = 0.0
         self._gcs_flushed = 0.0           # wall time of the last ground-station flush
-        self._gcs_spoke = False           # a ground station sent something since then
+        self._gcs_now = False             # flush the ground stations' frames at once: one spoke, or one waits
         self._first_sample_wall: float | None = None
         self._first_sample_us = 0
 
@@ -144,11 +144,12 @@ class Autopilot:
     def flush(self, now_wall: float | None = None) -> None:
         """Send what is queued: the plant's replies at once; the ground stations' frames at most every
         GCS_FLUSH_S of wall time (``now_wall`` given), so at a high speed-up a datagram carries many ticks
-        of telemetry instead of one, and always when a ground station spoke (its replies go at once)."""
+        of telemetry instead of one, and always when a ground station spoke (its replies go at once) or a
+        script's hold was reached (nothing else will happen until the script has its final ACK)."""
         self.plant.flush()
-        if now_wall is not None and not self._gcs_spoke and now_wall - self._gcs_flushed < GCS_FLUSH_S:
+        if now_wall is not None and not self._gcs_now and now_wall - self._gcs_flushed < GCS_FLUSH_S:
             return
-        self._gcs_flushed, self._gcs_spoke = (now_wall if now_wall is not None else time.monotonic()), False
+        self._gcs_flushed, self._gcs_now = (now_wall if now_wall is not None else time.monotonic()), False
         for link in self.links.values():
             if link.outbox:
                 link.flush()
@@ -187,7 +188,10 @@ class Autopilot:
             elif m.get_type() == "SIM_STATE":
                 vehicle.on_truth(m)
         if hold.active:
-            self.send(self.services.hold_due(self.t_us, self.next_sample_us()), now_wall)
+            reached = self.services.hold_due(self.t_us, self.next_sample_us())
+            if reached:
+                self.send(reached, now_wall)
+                self._gcs_now = True        # held from here: the telemetry and the ACK go now, not at housekeeping
 
     def on_gcs(self, transport, sock, now_wall: float) -> None:
         received = transport.readable(sock, now_wall)
@@ -299,7 +303,7 @@ class Autopilot:
                         self.plant_restarted(now)
                         break
                 else:
-                    self._gcs_spoke = True
+                    self._gcs_now = True
                     self.on_gcs(key.data, key.fileobj, now)
             self.flush(now if events else None)
             now = time.monotonic()

@@ -150,11 +150,8 @@ def report_flight(out: Path, speedup: float = 20.0, seed: int = 1, sensors: str 
             with Vehicle.connect(connect, timeout_s=start_timeout_s, tlog=tlog) as v:
                 fly_report_flight(v, hover_s, log, phases)
         else:
-            paced = speedup == 0
             with sitl(speedup=speedup, seed=seed, sensors=sensors, wind=wind, tlog=tlog,
-                      start_timeout_s=start_timeout_s, extra_args=["--gcs-lockstep"] if paced else ()) as v:
-                if paced:
-                    v.lockstep(LOCKSTEP_S)
+                      start_timeout_s=start_timeout_s, lockstep_s=LOCKSTEP_S if speedup == 0 else None) as v:
                 fly_report_flight(v, hover_s, log, phases)
     except NoVehicle:
         raise

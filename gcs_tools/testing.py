@@ -211,7 +211,8 @@ def build_commands(gcs_url: str, plant_port: int, speedup: float, workdir: Path,
 def sitl(speedup: float = 20.0, *, seed: int = 1, sensors: str = "typical", wind: str | None = None,
          home: str | Sequence[float] | None = None, workdir: str | Path | None = None,
          extra_args: Sequence[str] = (), start_timeout_s: float = 30.0, tlog: str | Path | None = None,
-         free_running: bool = False, launcher: str = "auto", keep_workdir: bool = False) -> Iterator[Vehicle]:
+         free_running: bool = False, launcher: str = "auto", keep_workdir: bool = False,
+         lockstep_s: float | None = None) -> Iterator[Vehicle]:
     """Start one simulated vehicle; yield a connected :class:`Vehicle`; always end the processes.
 
     Parameters
@@ -229,6 +230,13 @@ def sitl(speedup: float = 20.0, *, seed: int = 1, sensors: str = "typical", wind
         Record every message of the run to this tlog.
     launcher : "auto" | "sitl" | "split"
         ``minirotor sitl``, or the plant and autopilot as two processes.
+    lockstep_s : float, optional
+        Pace the simulator with the script (``--gcs-lockstep`` and
+        :meth:`Vehicle.lockstep`): time is held while the script decides and
+        runs in steps of ``lockstep_s`` inside its waits.  At ``speedup=0``
+        this keeps a loaded machine's reader from falling behind the
+        telemetry (a command's ACK never queues behind it), and the same seed
+        flies the same flight at any load.
 
     The yielded vehicle has a ``processes`` attribute (:class:`SitlProcesses`).
     Raises :class:`NoVehicle` (with the processes' last output) when no
@@ -243,6 +251,8 @@ def sitl(speedup: float = 20.0, *, seed: int = 1, sensors: str = "typical", wind
     v = Vehicle.open(f"udpin:127.0.0.1:{port}", tlog=tlog)      # bound before anything sends to it
     run = SitlProcesses(workdir=wd)
     try:
+        if lockstep_s is not None:
+            extra_args = [*extra_args, "--gcs-lockstep"]
         run.commands = build_commands(f"udpout:127.0.0.1:{port}", free_udp_port(), speedup, wd, seed=seed,
                                       sensors=sensors, wind=wind, home=home, free_running=free_running,
                                       launcher=launcher, extra_args=extra_args)
@@ -264,6 +274,8 @@ def sitl(speedup: float = 20.0, *, seed: int = 1, sensors: str = "typical", wind
                                 f"{run.log_tail()}")
             v.wait_for_update(0.2)
         v.processes = run
+        if lockstep_s is not None:
+            v.lockstep(lockstep_s)
         yield v
     finally:
         v.close()

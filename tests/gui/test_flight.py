@@ -15,6 +15,15 @@ def _text(page, sel):
     return page.locator(sel).first.inner_text().strip()
 
 
+def _wait_text(page, sel, needle, v, timeout_ms=15000):
+    try:
+        page.wait_for_function("([sel, needle]) => document.querySelector(sel).textContent.includes(needle)",
+                               arg=[sel, needle], timeout=timeout_ms)
+    except Exception:
+        raise AssertionError(f"{sel} never said {needle!r} in {timeout_ms} ms: {_text(page, sel)!r}; "
+                             f"the vehicle: {v.mode}, {v.landed_state}") from None
+
+
 def test_a_flight_from_the_page(browser, page_of):
     port = free_udp_port()
     with sitl(speedup=0, seed=5, extra_args=["--gcs", f"udpout:127.0.0.1:{port}"]) as v, \
@@ -29,8 +38,9 @@ def test_a_flight_from_the_page(browser, page_of):
             v.wait_altitude(ALT_M, tol_m=1.0, timeout_sim_s=90)
         except Exception as e:
             raise AssertionError(f"{e}; the vehicle said: {[s.text for s in v.statustexts]}") from None
-        v.wait_sim_s(3.0)
-        assert "spins 400" in _text(page, "#cal-guide")        # the guidance knows it is hovering
+        # the guidance knows it is hovering. The page draws 30 frames a wall second while the simulator runs
+        # as fast as it can, so its state comes some frames after the vehicle's: wait for it, bounded.
+        _wait_text(page, "#cal-guide", "spins 400", v)
         page.click('[data-action="calibrate-mag"]')
         page.wait_for_function("['done', 'failed'].includes(document.querySelector('#cal-state').dataset.state)",
                                timeout=120000)

@@ -8,6 +8,10 @@ from gcs_tools.testing import sitl
 from link import geo
 
 CRUISE_ALT_M = 9.144          # 30 ft, the report's hover height
+# the script paces the simulator (gcs_tools.testing.sitl's lockstep_s): on a loaded machine the reader cannot fall
+# behind the telemetry, and a seed flies the same flight at any load. 0.1 s keeps a stream sent once a step
+# (test_manual_offboard) inside the vehicle's 0.5 s offboard timeout.
+LOCKSTEP_S = 0.1
 
 
 def ned_of(v, lat_deg, lon_deg, alt_m):
@@ -38,7 +42,7 @@ def truth_distance(v, north_m, east_m):
 @contextmanager
 def hovering(**sitl_kw):
     """A vehicle armed and hovering at 30 ft above home."""
-    with sitl(speedup=0, **sitl_kw) as v:
+    with sitl(speedup=0, lockstep_s=LOCKSTEP_S, **sitl_kw) as v:
         v.wait_armable(timeout_sim_s=60)
         v.arm()
         v.takeoff(CRUISE_ALT_M)

@@ -8,13 +8,13 @@ from gcs_tools.errors import CommandRejected, MissionError
 from gcs_tools.testing import sitl
 from link.mavlink import mavlink
 
-from .conftest import CRUISE_ALT_M, hovering, point, truth_distance
+from .conftest import CRUISE_ALT_M, LOCKSTEP_S, hovering, point, truth_distance
 
 
 def test_box_mission_with_hold_times_from_the_ground():
     corners = [(15.0, 0.0), (15.0, 15.0), (0.0, 15.0), (0.0, 0.0)]
     hold_s = 3.0
-    with sitl(speedup=0, seed=12) as v:
+    with sitl(speedup=0, seed=12, lockstep_s=LOCKSTEP_S) as v:
         v.wait_armable(timeout_sim_s=60)
         items = [MissionItem.waypoint(*point(v, n, e), CRUISE_ALT_M, hold_s=hold_s) for n, e in corners]
         v.mission_upload(items)
@@ -84,15 +84,15 @@ def test_estimator_switched_in_flight_without_a_jolt():
 
 def _switch_estimators(v):
     # the gyro-aided estimators; the raw static solvers (0-3) are too noisy to fly on (report Sec. III)
+    v.set_message_interval(mavlink.MAVLINK_MSG_ID_SIM_STATE, 30.0)
     for est_type, name in ((4, "QUEST_PSEUDO"), (6, "MEKF"), (5, "GYRO_TILT_COMPASS")):
         v.param_set("EST_TYPE", est_type)
         v.wait_until(lambda v: any(f"estimator {name}" in s.text for s in v.statustexts), timeout_sim_s=2)
-        worst = 0.0
-        t_end = v.sim_time_s + 5.0
-        while v.sim_time_s < t_end:
-            v.wait_for_update(1.0)
-            t = v.truth
-            worst = max(worst, abs(math.degrees(t.roll_rad)), abs(math.degrees(t.pitch_rad)))
+        with v.listen("SIM_STATE") as tap:           # every true attitude of the next 5 s
+            v.wait_sim_s(5.0)
+            truth = v.drain(tap)
+        assert len(truth) > 120                    # 30 Hz
+        worst = max(math.degrees(max(abs(t.roll), abs(t.pitch))) for t in truth)
         assert worst < 20.0, f"after switching to {name}: {worst:.1f} deg tilt"
         assert truth_distance(v, 0.0, 0.0) < 4.0
 
@@ -110,7 +110,7 @@ def test_rtl_lands_at_home_and_disarms(airborne):
 
 
 def test_invalid_missions_are_rejected_with_their_code():
-    with sitl(speedup=0, seed=13) as v:
+    with sitl(speedup=0, seed=13, lockstep_s=LOCKSTEP_S) as v:
         v.wait_armable(timeout_sim_s=60)
         lat, lon = point(v, 10.0, 0.0)
         servo = MissionItem(mavlink.MAV_CMD_DO_SET_SERVO, mavlink.MAV_FRAME_MISSION, 1.0, 1500.0)
