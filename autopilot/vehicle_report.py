@@ -13,7 +13,7 @@ import math
 from autopilot import estimation
 from autopilot.control.controller import telemetry_selection
 from autopilot.vehicle_types import FlightMode, Health, Landed
-from link import geo
+
 
 def _pwm(x: float) -> int:
     """A servo command -1..1 as PWM microseconds (1000..2000)."""

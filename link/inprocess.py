@@ -25,7 +25,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from link.hil_codec import HilCodec
-from link.mavlink import mavlink, mavutil, new_codec, parse_datagram
+from link.mavlink import mavutil, new_codec, parse_datagram
 
 LINK_ID = "gcs1"
 

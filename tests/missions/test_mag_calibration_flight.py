@@ -1,6 +1,5 @@
 """Magnetometer hard-iron calibration in the hover: the helicopter spins itself (real processes, typical sensors)."""
 import math
-import time
 
 import numpy as np
 
@@ -8,7 +7,7 @@ from gcs_tools.testing import sitl
 from link.mavlink import mavlink
 from plant.params import SENSOR_PROFILES
 
-from .conftest import CRUISE_ALT_M
+from .conftest import CRUISE_ALT_M, LOCKSTEP_S
 
 HARD_IRON = SENSOR_PROFILES["typical"].mag_hard_iron_gauss
 
@@ -19,6 +18,9 @@ def _hover_offset():
     h = Helicopter()
     amps = h.trim["q_eng"] * h.trim["om"] / h.P.BUS_V
     return np.add(HARD_IRON, np.multiply(SENSOR_PROFILES["typical"].mag_motor_gauss_per_a, amps))
+
+
+LOOK_S = 0.05          # the script looks at the vehicle every 50 ms of simulated time (paced: it runs that far)
 
 
 def _herr_deg(v):
@@ -40,7 +42,7 @@ def heading_error_deg(v, until, timeout_sim_s):
     t0 = v.sim_time_s
     t_end = t0 + timeout_sim_s
     while v.sim_time_s < t_end:
-        v.wait_for_update(1.0)
+        v.wait_sim_s(LOOK_S)
         e = _herr_deg(v)
         if e is not None and v.sim_time_s > t0 + 2.0 and 20.0 < math.degrees(v.attitude.yawspeed_rad_s) < 40.0:
             errs.append(e)
@@ -54,10 +56,15 @@ def calibrate_mag(v, timeout_sim_s=30.0):
     """PREFLIGHT_CALIBRATION param2 = 1, sent once (COMMAND_LONG); the ACK is IN_PROGRESS and completion a
     STATUSTEXT.  Returns (heading error RMS, 95th percentile over the calibration, the completion text)."""
     n_texts = len(v.statustexts)
-    v.send(mavlink.MAVLink_command_long_message(v.target_system, v.target_component,
-                                                mavlink.MAV_CMD_PREFLIGHT_CALIBRATION, 0, 0, 1, 0, 0, 0, 0, 0))
-    ack = v.wait_until(lambda v: (lambda a: a if a is not None and a.command == mavlink.MAV_CMD_PREFLIGHT_CALIBRATION
-                                  else None)(v.latest("COMMAND_ACK")), timeout_sim_s=2)
+    acks = []
+
+    def answered(v):        # every COMMAND_ACK is kept: the lockstep's own ones come in between
+        acks.extend(a for a in v.drain(tap) if a.command == mavlink.MAV_CMD_PREFLIGHT_CALIBRATION)
+        return acks[0] if acks else None
+    with v.listen("COMMAND_ACK") as tap:
+        v.send(mavlink.MAVLink_command_long_message(v.target_system, v.target_component,
+                                                    mavlink.MAV_CMD_PREFLIGHT_CALIBRATION, 0, 0, 1, 0, 0, 0, 0, 0))
+        ack = v.wait_until(answered, timeout_sim_s=2)
     assert ack.result in (mavlink.MAV_RESULT_IN_PROGRESS, mavlink.MAV_RESULT_ACCEPTED), ack
 
     def finished(v):
@@ -67,7 +74,7 @@ def calibrate_mag(v, timeout_sim_s=30.0):
 
 
 def test_mag_calibration_in_the_hover_finds_the_hard_iron():
-    with sitl(speedup=0, seed=21, sensors="typical") as v:
+    with sitl(speedup=0, seed=21, sensors="typical", lockstep_s=LOCKSTEP_S) as v:
         v.wait_armable(timeout_sim_s=60)
         v.param_set("EST_MAG_CHECK", 0)       # fly the tilt/compass, which trusts the compass (no MEKF fallback)
         v.arm()
@@ -108,7 +115,7 @@ def test_mag_calibration_in_the_hover_finds_the_hard_iron():
         d_roll, d_pitch, tilt = [], [], []
         t_end = v.sim_time_s + 6.0
         while v.sim_time_s < t_end:
-            v.wait_for_update(1.0)
+            v.wait_sim_s(LOOK_S)
             a, t = v.attitude, v.truth
             d_roll.append(math.degrees(a.roll_rad - t.roll_rad))
             d_pitch.append(math.degrees(a.pitch_rad - t.pitch_rad))
