@@ -68,3 +68,40 @@ def test_held_samples_keep_order_and_drop_the_plants_resends():
     assert q.gate([sensor(3), gps, sensor(4)], admit) == []       # re-sent while held: dropped
     out = q.gate([], lambda t: True)
     assert [getattr(m, "time_usec", "gps") for m in out] == [3, "gps", 4]
+
+
+def test_the_final_ack_leaves_when_the_hold_is_reached_not_at_the_next_housekeeping():
+    """A hold reached just after a ground-station flush: its ACK used to wait in the outbox for the selector's
+    50 ms timeout (time was held, so nothing else happened), about one step in three."""
+    from autopilot import process
+    from autopilot.services.base import Outgoing
+
+    class Link:
+        outbox: list
+
+        def __init__(self):
+            self.outbox, self.sent = [], []
+
+        def send(self, data, addr, now_wall):
+            self.outbox.append(data)
+
+        def flush(self):
+            self.sent += self.outbox
+            self.outbox = []
+    hold = SimHold(held=True)
+    hold.command(100.0, Peer("gcs", 255, 190))
+    ack = mavlink.MAVLink_command_ack_message(0, 0)
+    ap = object.__new__(process.Autopilot)
+    ap.args = SimpleNamespace(rate=120.0, exit_after=None)
+    ap.held, ap.t_us, ap.links = HeldSamples(), 100_000, {0: Link()}
+    ap.services = SimpleNamespace(hold=hold, hold_due=lambda t, nxt: [Outgoing(0, ack)] if hold.due(t, nxt) else [],
+                                  encode=lambda o: b"ack")
+    ap.tlog = SimpleNamespace(write=lambda t, buf: None)
+    ap.plant = SimpleNamespace(flush=lambda: None, reply=None)
+    ap.vehicle = ap.edge = None
+    ap._gcs_now = False
+    now = 1000.0
+    ap._gcs_flushed = now - process.GCS_FLUSH_S / 10      # flushed a moment ago: telemetry would wait
+    ap.on_plant([], now)                                   # the last sample before the hold was processed
+    ap.flush(now)
+    assert ap.links[0].sent == [b"ack"]
