@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from autopilot.estimation import EST_TYPE  # noqa: E402
 from gcs_tools import MissionItem  # noqa: E402
 from gcs_tools.errors import GcsError  # noqa: E402
 from gcs_tools.testing import sitl  # noqa: E402
@@ -80,9 +81,11 @@ def fly(heading_deg: float, seed: int, wind: str | None, params: dict) -> dict:
         t_done = v.sim_time_s
         if v.armed:
             v.wait_until(lambda v: (sample(v), v.sim_time_s > t_done + HOVER_S)[1], timeout_sim_s=HOVER_S + 10)
+        fallback = any("flying the MEKF" in s.text for s in v.statustexts)      # the arming check's choice
+        flew = "MEKF (compass check)" if fallback else EST_TYPE(int(v.param_get("EST_TYPE"))).name
     r = np.array(rec) if rec else np.zeros((0, 4))
     after = r[r[:, 0] > t_done + 5.0] if len(r) else r
-    return {"result": result, "tilt_max": float(r[:, 1].max()) if len(r) else math.nan,
+    return {"result": result, "estimator": flew, "tilt_max": float(r[:, 1].max()) if len(r) else math.nan,
             "hover_p95_m": float(np.percentile(after[:, 3], 95)) if len(after) else math.nan,
             "hover_tilt_max": float(after[:, 1].max()) if len(after) else math.nan,
             "hover_heading_err": float(after[:, 2].mean()) if len(after) else math.nan}
@@ -96,11 +99,12 @@ def main() -> int:
     a = p.parse_args()
     params = {k: float(x) for k, x in (s.split("=", 1) for s in a.param)}
     print(f"seed {a.seed}, wind {a.wind or 'calm'}, params {params or 'defaults'}")
-    print(f"{'heading':>7} {'max tilt':>8} {'hover 95% m':>11} {'hover tilt':>10} {'heading err':>11}  result")
+    print(f"{'heading':>7} {'max tilt':>8} {'hover 95% m':>11} {'hover tilt':>10} {'heading err':>11}  "
+          f"{'estimator':<20}  result")
     for hdg in HEADINGS_DEG:
         f = fly(hdg, a.seed, a.wind, params)
         print(f"{hdg:>7} {f['tilt_max']:>8.1f} {f['hover_p95_m']:>11.2f} {f['hover_tilt_max']:>10.1f}"
-              f" {f['hover_heading_err']:>11.1f}  {f['result']}"
+              f" {f['hover_heading_err']:>11.1f}  {f['estimator']:<20}  {f['result']}"
               f"{'; cycling' if f['hover_tilt_max'] > CYCLING_TILT_DEG else ''}", flush=True)
     return 0
 
