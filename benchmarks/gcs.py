@@ -326,7 +326,7 @@ def main(argv=None) -> int:
             rows.append((f"{n_bad} malformed datagrams sent", f"{send_s:.2f} s",
                          f"{n_bad / send_s:.0f} datagrams/s; kernel receive drops {kernel_drops}"))
             rows.append(("  bad frames counted (SYS_STATUS.errors_comm deltas)", f"{counted}",
-                         (f"saturated at 65535 (count incomplete); " if saturated else "")
+                         ("saturated at 65535 (count incomplete); " if saturated else "")
                          + f"first batch: {deltas[0]} bad frames for {batch} datagrams"))
             rows.append(("  afterwards: parameter list complete, ATTITUDE", f"{len(alive)} params",
                          f"{after['rate_hz']:.2f} Hz; alive "

@@ -14,7 +14,7 @@ import struct
 import pytest
 
 from gcs_tools.testing import sitl
-from link.mavlink import mavlink, mavutil
+from link.mavlink import mavutil
 
 from .clientutil import MavProxy, free_tcp_port, mavproxy_exe
 

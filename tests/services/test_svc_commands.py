@@ -198,7 +198,8 @@ def test_commands_for_other_systems_are_ignored(net, gcs, vehicle):
 
 
 def test_replies_go_to_the_requesting_link_and_address(net, gs, vehicle):
-    a, b = net.client("udp"), net.client("tcp", system_id=200)
+    a = net.client("udp")
+    net.client("tcp", system_id=200)          # a second link, which must hear nothing
     msg = M.MAVLink_command_long_message(1, 1, M.MAV_CMD_NAV_LAND, 0, 0, 0, 0, 0, 0, 0, 0)
     msg.pack(a.codec)                       # sets the sender's ids in the header
     out = gs.handle(msg, "udp", 0, addr=("127.0.0.1", 5555))

@@ -9,7 +9,7 @@ import pytest
 
 from autopilot.services import fast_pack, telemetry as T
 from autopilot.services.router import GroundServices
-from link.mavlink import mavlink as M, new_codec, parse_datagram
+from link.mavlink import new_codec, parse_datagram
 
 from conftest import FakeVehicle
 from test_svc_telemetry import SNAP

@@ -6,8 +6,7 @@ import random
 
 import pytest
 
-from link.mavlink import mavlink as M, mavutil, new_codec, parse_datagram
-from autopilot.services.misc import GcsTracker
+from link.mavlink import mavlink as M, mavutil, new_codec
 from autopilot.services.router import GroundServices
 from autopilot.services.tlog import TlogWriter
 from autopilot.services.vehicle_port import ManualControl, PositionTarget, RcOverride

@@ -5,7 +5,6 @@ import dataclasses
 import math
 from collections import Counter
 
-import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
