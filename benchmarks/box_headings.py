@@ -47,7 +47,8 @@ def _ne(v, lat, lon, alt):
     return n, e
 
 
-def fly(heading_deg: float, seed: int, wind: str | None, params: dict) -> dict:
+def fly(heading_deg: float, seed: int, wind: str | None, params: dict, lockstep_s: float | None = None) -> dict:
+    """One heading's flight; ``lockstep_s`` paces the simulator by this script (tests: every message seen)."""
     home = (*geo.DEFAULT_HOME[:3], heading_deg)
     rec = []
 
@@ -58,7 +59,7 @@ def fly(heading_deg: float, seed: int, wind: str | None, params: dict) -> dict:
             rec.append((v.sim_time_s, math.degrees(math.acos(math.cos(t.roll_rad) * math.cos(t.pitch_rad))),
                         math.degrees(math.remainder(a.yaw_rad - t.yaw_rad, math.tau)), math.hypot(n, e)))
 
-    with sitl(speedup=0, seed=seed, home=home, wind=wind, start_timeout_s=120.0) as v:
+    with sitl(speedup=0, seed=seed, home=home, wind=wind, start_timeout_s=120.0, lockstep_s=lockstep_s) as v:
         v.wait_armable(timeout_sim_s=60)
         for name, value in params.items():
             v.param_set(name, value)

@@ -55,6 +55,7 @@ LONGEST_FIRST = (
     "clients/test_robustness.py",
     "gui/test_page.py",
     "missions/test_missions.py",
+    "missions/test_box_headings.py",
     "clients/test_ardupilot_style.py",
     "gui/test_flight.py",
     "vehicle/test_flight_figures.py",
