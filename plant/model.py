@@ -216,9 +216,9 @@ class Helicopter:
         self._skids[:, 3] = 0.0
 
     def _contacts_done(self, o: list, first: bool):
-        """:func:`plant.dynamics.contact_update` finished from the kernel's output ``o`` (see ``dyn.OUT_*``): the
-        bristles slide (``math.hypot``, CPython's), then the crash checks.  ``self._skids`` follows the anchors
-        (a row is written when its anchor changes)."""
+        """The skids' contacts (:func:`plant.dynamics._contacts`) finished from the kernel's output ``o`` (see
+        ``dyn.OUT_*``): the bristles slide (``math.hypot``, CPython's), then the crash checks.  ``self._skids``
+        follows the anchors (a row is written when its anchor changes)."""
         if o[_OUT_SAME]:                   # the same points in contact, none can slide: the anchors stand
             if not first and not self.crashed:
                 self._crash_checks(o, False, self._n_contact)
@@ -252,10 +252,7 @@ class Helicopter:
         count = int(o[_OUT_COUNT])
         if not first and not self.crashed:
             self._crash_checks(o, newly, count)
-        if count:
-            self.anchors = anchors
-        else:
-            self.anchors = None
+        self.anchors = anchors if count else None
         self._n_contact = count
         self.on_ground = count >= 3
 

@@ -158,7 +158,7 @@ class Derivative:
     """``f(s, u, anchors)``: the compiled :func:`_derivative` with the parameters' constants bound.
 
     The skids go to the kernel as one (4, 6) array, a row per point: its body position
-    (m) and its bristle anchor (see :func:`contact_update`) as ``(in contact, n, e)``,
+    (m) and its bristle anchor (see :func:`_contacts`) as ``(in contact, n, e)``,
     the anchors filled in place.
     """
 
@@ -366,7 +366,9 @@ GROUND_ZONE_D = -0.6           # CG deeper than this (NED d, m): the skids are e
 
 @njit(cache=True)
 def _contacts(x, skids, c, out):
-    """:func:`contact_update`'s arithmetic for the state ``x`` (array) into ``out`` (see ``OUT_*``), but the
+    """The skids' contacts after a step, for the state ``x`` (array) into ``out`` (see ``OUT_*``).  A point in
+    contact keeps its bristle anchor unless the spring force exceeds ``mu N``, when the anchor slides so that
+    the force equals ``mu N`` (:meth:`plant.model.Helicopter._contacts_done` does the slide).  Out, but the
     slide: per point in contact ``(1, pvd, pn, pe, dn, de, lim)`` with ``(dn, de)`` the bristle's stretch from its
     anchor (``skids`` row: in contact, anchor n, e; a new contact anchors at ``(pn, pe)``), the slide limit
     ``lim = mu N / k_t``; the caller takes ``hypot(dn, de)`` (CPython's, to the bit) and slides.  Also the
@@ -441,37 +443,3 @@ def rk4_step(f: Derivative, s, u, anchors, h: float) -> list:
     return _rk4(tuple(s), u, anchors is not None, f.skid_array(anchors), f.c, h).tolist()
 
 
-def contact_update(s, anchors, P: HeliParams):
-    """After a step: bristle anchors, worst penetration speed and contact count.
-
-    A point in contact keeps its anchor unless the spring force exceeds
-    ``mu N``, when the anchor slides so that the force equals ``mu N``.
-    Returns ``(anchors, max_sink_speed_m_s, n_contact)``.
-    """
-    n, e, d, vn, ve, vd, qx, qy, qz, qw, p, q, r = s[:13]
-    R = rot_body_to_ned(qx, qy, qz, qw)
-    out = []
-    vmax = 0.0
-    count = 0
-    kg, cg, kgt, mu = P.GROUND_K_N_M, P.GROUND_C_NS_M, P.GROUND_KT_N_M, P.GROUND_MU
-    for i, (cx, cy, cz) in enumerate(P.SKID_POINTS):
-        zc = d + R[6] * cx + R[7] * cy + R[8] * cz
-        if zc <= 0.0:
-            out.append(None)
-            continue
-        count += 1
-        ox = q * cz - r * cy; oy = r * cx - p * cz; oz = p * cy - q * cx
-        pvd = vd + R[6] * ox + R[7] * oy + R[8] * oz
-        vmax = max(vmax, pvd)
-        pn = n + R[0] * cx + R[1] * cy + R[2] * cz
-        pe = e + R[3] * cx + R[4] * cy + R[5] * cz
-        anc = (anchors[i] if anchors is not None else None) or (pn, pe)
-        fn = max(0.0, kg * zc + cg * pvd)
-        dn, de = pn - anc[0], pe - anc[1]
-        dist = math.hypot(dn, de)
-        lim = mu * fn / kgt
-        if dist > lim:
-            k = lim / dist
-            anc = (pn - dn * k, pe - de * k)
-        out.append(anc)
-    return out, vmax, count

@@ -77,8 +77,6 @@ def test_the_final_ack_leaves_when_the_hold_is_reached_not_at_the_next_housekeep
     from autopilot.services.base import Outgoing
 
     class Link:
-        outbox: list
-
         def __init__(self):
             self.outbox, self.sent = [], []
 
