@@ -4,9 +4,11 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 ARGS   ?=
-# two pytest workers: the tests pick free ports and temporary directories, so they run side by side;
-# a file stays on one worker (its shared set-ups are made once)
-PYTEST_PAR ?= -n 2 --dist loadfile
+# three pytest workers on two cores: the tests pick free ports and temporary directories, so they run side
+# by side, and many of them wait on wall-clock-paced flights and ground-station timeouts, which a third
+# worker fills (the common tests: 70 s against 84 s with two workers, 77 s with four); a file stays on one
+# worker (its shared set-ups are made once)
+PYTEST_PAR ?= -n 3 --dist loadfile
 
 .PHONY: sitl test bench study clean chromium
 
