@@ -129,17 +129,18 @@ class Autopilot:
         """Queue frames on their links; :meth:`flush` sends them after this loop iteration."""
         if not outgoing:
             return
-        logged = set()
-        links, encode, tlog = self.links, self.services.encode, self.tlog.write
-        t_us = wall_us_epoch()                     # one record time for what this call sends
+        logged, frames = set(), []
+        links, encode = self.links, self.services.encode
         for o in outgoing:
             link = links.get(o.link_id)
             if link is not None:
                 link.send(encode(o), o.addr, now_wall)
-                m = id(o.msg)
-                if m not in logged:        # one record per message, however many links it went to
-                    logged.add(m)
-                    tlog(t_us, o.msg.get_msgbuf())
+                msg = o.msg
+                if id(msg) not in logged:        # one record per message, however many links it went to
+                    logged.add(id(msg))
+                    frames.append(msg.get_msgbuf())
+        if frames:
+            self.tlog.write_all(wall_us_epoch(), frames)      # one record time for what this call sends
 
     def flush(self, now_wall: float | None = None) -> None:
         """Send what is queued: the plant's replies at once; the ground stations' frames at most every
@@ -291,11 +292,26 @@ class Autopilot:
                   f"bad datagrams {self.plant.rx_bad}", flush=True)
 
     def _loop(self) -> int:
-        last_house = 0.0
-        select = self.sel.select
+        """Samples first: while the plant's datagrams stream in (at a high speed-up the next one is
+        usually waiting when a reply leaves), read them one at a time without a select (the next read
+        usually finds the one the plant sent meanwhile, so few reads come back empty); the selector,
+        which also hears the ground stations, runs when the plant socket is dry, and at least every
+        GCS_FLUSH_S."""
+        last_house = last_select = 0.0
+        select, plant = self.sel.select, self.plant
         while self.running:
-            events = select(HOUSEKEEPING_S)
             now = time.monotonic()
+            if now - last_select < GCS_FLUSH_S:
+                msgs = plant.receive(now, 1)
+                if msgs or plant.restarted:
+                    self.on_plant(msgs, now)
+                    if plant.restarted:
+                        self.plant_restarted(now)
+                        break
+                    self.flush(now)
+                    continue
+            events = select(HOUSEKEEPING_S)
+            now = last_select = time.monotonic()
             for key, _ in events:
                 if key.data is None:
                     self.on_plant(self.plant.receive(now), now)

@@ -1,6 +1,7 @@
 """The autopilot's side of the HIL link (link/hil.py): announce, receive samples, answer each once.
 
-The plant binds its port; the autopilot sends there from an ephemeral port.
+The plant binds its port; the autopilot sends there from an ephemeral port, connected to the
+plant's (so only the plant's datagrams come in).
 Until samples flow, a HEARTBEAT every ``ANNOUNCE_S`` (wall) tells the plant
 where the autopilot is.  Every HIL_SENSOR gets exactly one HIL_ACTUATOR_CONTROLS;
 a repeated sample (the plant re-sends what it thinks was lost) gets the cached
@@ -34,6 +35,7 @@ class PlantLink:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 21)
         self.sock.bind(("127.0.0.1", 0))
+        self.sock.connect(plant_addr)        # only the plant's datagrams come in; send() takes no address
         self.sock.setblocking(False)
         self.codec = new_codec(system_id, 1)
         self.wire = HilCodec(self.codec)     # struct codec for the HIL frames, pymavlink for the rest
@@ -58,20 +60,20 @@ class PlantLink:
 
     def _send(self, data: bytes) -> None:
         try:
-            self.sock.sendto(data, self.plant_addr)
+            self.sock.send(data)
         except (BlockingIOError, ConnectionRefusedError, OSError):
             pass   # plant not there (yet): the announce loop keeps trying
 
-    def receive(self, now_wall: float) -> list:
-        """Drain the socket; return the new messages in order (:meth:`link.hil_codec.HilCodec.parse`:
-        HIL_SENSOR a ``hil.SensorSample``, HIL_GPS a ``hil.GpsSample``, SIM_STATE and anything else a
-        pymavlink message).
+    def receive(self, now_wall: float, datagrams: int = 256) -> list:
+        """Read up to ``datagrams`` datagrams (or until the socket is dry); return the new messages in order
+        (:meth:`link.hil_codec.HilCodec.parse`: HIL_SENSOR a ``hil.SensorSample``, HIL_GPS a
+        ``hil.GpsSample``, SIM_STATE and anything else a pymavlink message).
 
         Repeated samples are answered here from the cache and not returned.
         """
         out = []
         recv, parse, replies = self.sock.recv, self.wire.parse, self.replies
-        for _ in range(256):
+        for _ in range(datagrams):
             try:
                 data = recv(65535)
             except (BlockingIOError, InterruptedError):

@@ -31,6 +31,12 @@ class TlogWriter:
         self._f.write(tlog_record(t_us, frame))
         self.frames += 1
 
+    def write_all(self, t_us: int, frames: list) -> None:
+        """Several frames with one record time (``write`` for each, in one buffered write)."""
+        ts = _TS.pack(int(t_us) & 0xFFFFFFFFFFFFFFFF)
+        self._f.write(b"".join([ts + f for f in frames]))
+        self.frames += len(frames)
+
     def flush(self) -> None:
         self._f.flush()
 

@@ -94,7 +94,7 @@ def test_the_final_ack_leaves_when_the_hold_is_reached_not_at_the_next_housekeep
     ap.held, ap.t_us, ap.links = HeldSamples(), 100_000, {0: Link()}
     ap.services = SimpleNamespace(hold=hold, hold_due=lambda t, nxt: [Outgoing(0, ack)] if hold.due(t, nxt) else [],
                                   encode=lambda o: b"ack")
-    ap.tlog = SimpleNamespace(write=lambda t, buf: None)
+    ap.tlog = SimpleNamespace(write_all=lambda t, frames: None)
     ap.plant = SimpleNamespace(flush=lambda: None, reply=None)
     ap.vehicle = ap.edge = None
     ap._gcs_now = False

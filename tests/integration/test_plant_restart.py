@@ -80,3 +80,33 @@ def test_the_plant_link_tells_a_restart_from_a_re_sent_sample():
     finally:
         link.close()
         plant.close()
+
+
+def test_the_plant_link_hears_only_the_plant():
+    """The autopilot's HIL socket is connected to the plant's address: a sample from anyone else is never
+    read (it cannot steer the lockstep), the plant's own is."""
+    import select
+    import socket
+
+    from autopilot.io.plant_link import PlantLink
+    from link import hil
+    from link.mavlink import new_codec
+
+    plant, stranger = (socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(2))
+    for s in (plant, stranger):
+        s.bind(("127.0.0.1", 0))
+    link = PlantLink(plant.getsockname(), 1)
+    codec = new_codec(1, 25)
+    s1 = hil.SensorSample(hil.sample_time_us(1, 120), (0.0, 0.0, -9.8), (0.0, 0.0, 0.0), (0.2, 0.0, 0.4),
+                          1013.0, 0.0, 0.0, 15.0, 0)
+    try:
+        stranger.sendto(hil.encode_sensor(s1).pack(codec), link.sock.getsockname())
+        select.select([link.sock], [], [], 0.3)
+        assert link.receive(time.monotonic()) == [] and link.rx_bad == 0
+        plant.sendto(hil.encode_sensor(s1).pack(codec), link.sock.getsockname())
+        select.select([link.sock], [], [], 2.0)
+        (m,) = link.receive(time.monotonic())
+        assert m.t_us == s1.t_us
+    finally:
+        for s in (link, plant, stranger):
+            s.close()

@@ -123,6 +123,17 @@ def test_tlog_readable_by_pymavlink(tmp_path, net, gs, gcs):
     assert got[0]._timestamp == pytest.approx(1_700_000_000.0)
 
 
+def test_tlog_write_all_writes_what_write_does_frame_by_frame(tmp_path, gs, gcs):
+    frames = [gs.encode(o) for o in gs.tick(0)]
+    assert len(frames) > 1
+    with TlogWriter(tmp_path / "one.tlog") as one, TlogWriter(tmp_path / "all.tlog") as every:
+        for f in frames:
+            one.write(1_700_000_000_000_000, f)
+        every.write_all(1_700_000_000_000_000, [bytearray(f) for f in frames])      # get_msgbuf() is a bytearray
+        assert every.frames == one.frames == len(frames)
+    assert (tmp_path / "all.tlog").read_bytes() == (tmp_path / "one.tlog").read_bytes()
+
+
 def test_signing_rejects_unsigned_unless_allowed(tmp_path):
     key = bytes(range(32))
     for allow in (False, True):
