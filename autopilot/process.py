@@ -3,7 +3,8 @@
 The I/O edge around :class:`autopilot.vehicle.Vehicle` (flight logic, reached
 through :class:`autopilot.services.vehicle_edge.VehicleEdge`) and
 :class:`autopilot.services.router.GroundServices` (ground-station protocols):
-one selector loop over the plant socket and every ground-station socket.
+one loop over the plant socket and every ground-station socket (the plant's
+samples read first, a selector for the rest: :meth:`Autopilot._loop`).
 
 Time: the flight logic runs on the plant's sensor time only.  The wall clock
 is read here, at the edge, for what cannot be simulated: noticing a dead

@@ -19,12 +19,15 @@ The machine's load (``os.getloadavg``) is printed with every figure: on a
 shared machine compare trees in the same run (``--tree DIR`` runs another
 checkout's code with this script's harness).
 
-    python benchmarks/sitl.py [--short 20] [--long 80] [--runs 3] [--stage-s 40] [--floor-s 60]
+    python benchmarks/sitl.py [--short 20] [--long 400] [--runs 3] [--stage-s 40] [--floor-s 60]
                               [--baseline TREE] [--repeats 2]
 
+The long run is 400 simulated s so that the start-up's jitter (about 0.1 s of
+wall time) moves a pair's figure by a few per cent, not by 15 % as at 80 s.
 ``--baseline TREE`` (a checkout of the code before a change) runs every part
-for that tree too, interleaved with this one, and prints each stage before and
-after: on a loaded machine, compare CPU per sample in the same run only.
+for that tree too, interleaved with this one (the whole SITL pair by pair, with
+the ratio of each pair), and prints each stage before and after: on a loaded
+machine, compare in the same run only.
 """
 from __future__ import annotations
 
@@ -74,18 +77,16 @@ def sitl_wall(tree: Path, sim_s: float) -> float:
     return wall
 
 
-def whole(tree: Path, short: float, long: float, runs: int) -> list[float]:
-    speeds = []
-    for i in range(runs):
-        ws, wl = sitl_wall(tree, short), sitl_wall(tree, long)
-        if wl <= ws:             # the load changed between the two runs: no figure from this pair
-            print(f"  pair {i + 1}: {short:g} s in {ws:.2f} s, {long:g} s in {wl:.2f} s -> no figure "
-                  f"(the longer run was not slower; {load()})", flush=True)
-            continue
-        speeds.append((long - short) / (wl - ws))
-        print(f"  pair {i + 1}: {short:g} s in {ws:.2f} s, {long:g} s in {wl:.2f} s -> x{speeds[-1]:.1f} ({load()})",
-              flush=True)
-    return speeds
+def pair(tree: Path, short: float, long: float, label: str) -> float | None:
+    """One pair of runs: the speed from the difference of their wall times (None if the load changed)."""
+    ws, wl = sitl_wall(tree, short), sitl_wall(tree, long)
+    if wl <= ws:             # the load changed between the two runs: no figure from this pair
+        print(f"  {label}: {short:g} s in {ws:.2f} s, {long:g} s in {wl:.2f} s -> no figure "
+              f"(the longer run was not slower; {load()})", flush=True)
+        return None
+    x = (long - short) / (wl - ws)
+    print(f"  {label}: {short:g} s in {ws:.2f} s, {long:g} s in {wl:.2f} s -> x{x:.1f} ({load()})", flush=True)
+    return x
 
 
 def probe_for(tree: Path, wd: Path) -> Path:
@@ -152,7 +153,7 @@ def before_after(name: str, mine: dict, base: dict) -> None:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--short", type=float, default=20.0)
-    p.add_argument("--long", type=float, default=80.0)
+    p.add_argument("--long", type=float, default=400.0)
     p.add_argument("--runs", type=int, default=3)
     p.add_argument("--stage-s", type=float, default=40.0, help="simulated seconds of the stage-timer run")
     p.add_argument("--floor-s", type=float, default=60.0, help="simulated seconds of the compute floor")
@@ -168,13 +169,23 @@ def main() -> int:
           + (f", baseline {trees[1]}" if a.baseline else "") + f"; {os.cpu_count()} CPUs, {load()}", flush=True)
     if not a.skip_whole:
         print("1. whole SITL, timed from outside (two --exit-after lengths, start-up cancels):", flush=True)
+        speeds: dict = {t: [] for t in trees}
+        for i in range(a.runs):         # interleaved pair by pair: both trees see the same hour of the machine
+            for t in trees:
+                name = "" if not a.baseline else "baseline " if t != tree else "this tree "
+                speeds[t].append(pair(t, a.short, a.long, f"{name}pair {i + 1}"))
         for t in trees:
-            if a.baseline:
-                print(f"  {'baseline' if t != tree else 'this tree'}:", flush=True)
-            speeds = whole(t, a.short, a.long, a.runs)
-            med = f"x{statistics.median(speeds):.1f}" if speeds else "no figure"
-            print(f"  whole SITL --speedup 0 --sensors report --wind 3,270,1: median {med} real time "
+            got = [x for x in speeds[t] if x is not None]
+            med = f"x{statistics.median(got):.1f}" if got else "no figure"
+            name = "" if not a.baseline else "baseline: " if t != tree else "this tree: "
+            print(f"  {name}whole SITL --speedup 0 --sensors report --wind 3,270,1: median {med} real time "
                   f"(target 120, at least 80 on a quiet 2-core machine) ({load()})", flush=True)
+        if a.baseline:
+            ratios = [x / b for x, b in zip(speeds[tree], speeds[trees[1]]) if x is not None and b is not None]
+            if ratios:
+                print("  this tree over the baseline, pair by pair: "
+                      + ", ".join(f"{r:.2f}" for r in ratios) + f"; median {statistics.median(ratios):.2f}",
+                      flush=True)
     print(f"2. CPU per 120 Hz sample by stage, the real processes over UDP ({a.stage_s:g} simulated s, "
           f"least of {a.repeats}, {load()}):", flush=True)
     runs: dict = {t: [] for t in trees}
