@@ -15,8 +15,12 @@ from typing import BinaryIO
 _TS = struct.Struct(">Q")
 
 
+def _stamp(t_us: int) -> bytes:
+    return _TS.pack(int(t_us) & 0xFFFFFFFFFFFFFFFF)
+
+
 def tlog_record(t_us: int, frame: bytes) -> bytes:
-    return _TS.pack(int(t_us) & 0xFFFFFFFFFFFFFFFF) + bytes(frame)
+    return _stamp(t_us) + bytes(frame)
 
 
 class TlogWriter:
@@ -33,7 +37,7 @@ class TlogWriter:
 
     def write_all(self, t_us: int, frames: list) -> None:
         """Several frames with one record time (``write`` for each, in one buffered write)."""
-        ts = _TS.pack(int(t_us) & 0xFFFFFFFFFFFFFFFF)
+        ts = _stamp(t_us)
         self._f.write(b"".join([ts + f for f in frames]))
         self.frames += len(frames)
 
