@@ -27,7 +27,11 @@ model), per NED horizontal axis (north, east):
   only, the AP_InertialNav filter as such).  The corrections apply at ``t - L`` and are
   carried forward exactly (the propagation is linear in p, v, b): to every ring entry
   ``s`` seconds younger, ``p += dp + dv s + db s^2/2``, ``v += dv + db s``, and to the
-  current state likewise, so the next fix compares against a consistent history.
+  current state likewise, so the next fix compares against a consistent history.  A fix
+  reads one ring entry, so the ring's entries take their corrections when read: each
+  correction is kept with the entries it applies to (those already in the ring) and added
+  to the entry a fix reads, in order, by the same operations as if every entry had been
+  updated at once (bit for bit: tests/estimation/test_inertial_nav.py).
 
 * **resets**: on the first fix (position extrapolated over the latency with the fix's
   velocity), after ``GPS_TIMEOUT_S`` without a fix, and on a glitch (position residual
@@ -109,7 +113,9 @@ class InertialNav:
         self.v = [0.0, 0.0]
         self.b = [0.0, 0.0]                   # acceleration correction, NED north/east
         self.a_ned = (0.0, 0.0, 0.0)          # last good f_ned + g (before the correction)
-        self.hist: deque = deque()            # (t_us, pn, pe, vn, ve)
+        self.hist: deque = deque()            # (t_us, pn, pe, vn, ve), as pushed: corrections not applied
+        self._first = 0                       # serial number of hist[0] (one per push)
+        self._pending: list = []              # corrections not yet applied: (entries before serial, th, dp, dv, db)
         self.resets = 0
         self.glitches = 0
         self.skipped = 0
@@ -239,8 +245,13 @@ class InertialNav:
         h = self.hist
         t, p, v, keep_us = self.t_us, self.p, self.v, self._keep_us
         h.append((t, p[0], p[1], v[0], v[1]))
-        while len(h) > 2 and t - h[0][0] > keep_us:
-            h.popleft()
+        if len(h) > 2 and t - h[0][0] > keep_us:
+            while len(h) > 2 and t - h[0][0] > keep_us:
+                h.popleft()
+                self._first += 1
+            pend = self._pending
+            while pend and pend[0][0] <= self._first:      # it applies to no entry left in the ring
+                del pend[0]
 
     # ------------------------------------------------------------------ correction
     def reset(self, t_us: int, pos_ne, vel_ne=None) -> None:
@@ -254,6 +265,7 @@ class InertialNav:
         self.t_us = now
         self.t_fix_us = int(t_us)
         self.hist.clear()
+        self._pending.clear()
         self.initialized = True
         self.resets += 1
         self._push()
@@ -295,13 +307,8 @@ class InertialNav:
             nb = max(-g.bias_max_m_s2, min(g.bias_max_m_s2, self.b[i] + db[i]))
             db[i] = nb - self.b[i]
             self.b[i] = nb
-        # carried forward from t - L to every younger ring entry and to now (linear propagation)
-        h = self.hist
-        for j in range(len(h)):
-            tj, a, b_, c, d = h[j]
-            s = max(0.0, (tj - th) * 1e-6)
-            h[j] = (tj, a + dp[0] + dv[0] * s + 0.5 * db[0] * s * s, b_ + dp[1] + dv[1] * s + 0.5 * db[1] * s * s,
-                    c + dv[0] + db[0] * s, d + dv[1] + db[1] * s)
+        # carried forward from t - L to every younger ring entry (when read: _at) and to now (linear propagation)
+        self._pending.append((self._first + len(self.hist), th, dp, dv, db))
         s = max(0.0, (self.t_us - th) * 1e-6)
         for i in (0, 1):
             self.p[i] += dp[i] + dv[i] * s + 0.5 * db[i] * s * s
@@ -319,12 +326,24 @@ class InertialNav:
         return k1, k2, k3, kv, kb
 
     def _at(self, t_us: float) -> tuple:
-        """The ring entry closest to ``t_us`` (the oldest one if the ring does not reach back)."""
+        """The ring entry closest to ``t_us`` (the oldest one if the ring does not reach back), corrected."""
         h = self.hist
-        best = h[0]
-        for e in h:
-            if abs(e[0] - t_us) < abs(best[0] - t_us):
-                best = e
+        i = 0
+        best = h[0][0]
+        for j, e in enumerate(h):
+            if abs(e[0] - t_us) < abs(best - t_us):
+                i, best = j, e[0]
             elif e[0] > t_us:
                 break
-        return best
+        return self._corrected(i)
+
+    def _corrected(self, i: int) -> tuple:
+        """Ring entry ``i`` with the corrections made since it was pushed, in order."""
+        tj, a, b_, c, d = self.hist[i]
+        serial = self._first + i
+        for upto, th, dp, dv, db in self._pending:
+            if serial < upto:
+                s = max(0.0, (tj - th) * 1e-6)
+                a, b_ = a + dp[0] + dv[0] * s + 0.5 * db[0] * s * s, b_ + dp[1] + dv[1] * s + 0.5 * db[1] * s * s
+                c, d = c + dv[0] + db[0] * s, d + dv[1] + db[1] * s
+        return tj, a, b_, c, d

@@ -283,7 +283,7 @@ class GroundServices:
             # SIM_STATE has no time field: a SYSTEM_TIME just before it dates the truth to its own sample,
             # which may be samples older than this tick (the plant sends it at 30 Hz), so that a log compares
             # the estimate with the truth of the same instant
-            return [mavlink.MAVLink_system_time_message(0, (s.sim_state_t_us // 1000) & 0xFFFFFFFF), m]
+            return [telemetry.SYSTEM_TIME(0, (s.sim_state_t_us // 1000) & 0xFFFFFFFF), m]
         if m is not None and msg_id == mavlink.MAVLINK_MSG_ID_SYS_STATUS:
             # "dropped packets on all links (corrupted on reception)": the malformed datagrams counted so far
             m.errors_comm = min(0xFFFF, self.bad_total())

@@ -42,7 +42,7 @@ def boot_ms(s: VehicleSnapshot) -> int:
     return (s.t_us // 1000) & 0xFFFFFFFF
 
 
-# the messages streamed at 2 Hz and more: packed by .fast_pack (pymavlink's bytes)
+# the streamed messages: packed by .fast_pack (pymavlink's bytes)
 _ATTITUDE = fast(mavlink.MAVLink_attitude_message)
 _ATTITUDE_QUATERNION = fast(mavlink.MAVLink_attitude_quaternion_message)
 _GLOBAL_POSITION_INT = fast(mavlink.MAVLink_global_position_int_message)
@@ -53,6 +53,12 @@ _SERVO_OUTPUT_RAW = fast(mavlink.MAVLink_servo_output_raw_message)
 _SCALED_IMU = fast(mavlink.MAVLink_scaled_imu_message)
 _SCALED_PRESSURE = fast(mavlink.MAVLink_scaled_pressure_message)
 _NAMED_VALUE_FLOAT = fast(mavlink.MAVLink_named_value_float_message)
+_HEARTBEAT = fast(mavlink.MAVLink_heartbeat_message)
+_SYS_STATUS = fast(mavlink.MAVLink_sys_status_message)
+_BATTERY_STATUS = fast(mavlink.MAVLink_battery_status_message)
+_EXTENDED_SYS_STATE = fast(mavlink.MAVLink_extended_sys_state_message)
+_HOME_POSITION = fast(mavlink.MAVLink_home_position_message)
+SYSTEM_TIME = fast(mavlink.MAVLink_system_time_message)
 
 
 # -- builders ---------------------------------------------------------------------------------
@@ -66,7 +72,7 @@ def heartbeat(s: VehicleSnapshot):
     status = s.system_status
     if s.armed and status == S.MAV_STATE_STANDBY:
         status = S.MAV_STATE_ACTIVE
-    return mavlink.MAVLink_heartbeat_message(S.MAV_TYPE_HELICOPTER, S.MAV_AUTOPILOT_GENERIC, base,
+    return _HEARTBEAT(S.MAV_TYPE_HELICOPTER, S.MAV_AUTOPILOT_GENERIC, base,
                                              int(s.custom_mode) & 0xFFFFFFFF, status, 3)
 
 
@@ -101,7 +107,7 @@ def sys_status(s: VehicleSnapshot):
     if math.isfinite(s.battery_voltage_v):
         present |= S.MAV_SYS_STATUS_SENSOR_BATTERY
         health |= S.MAV_SYS_STATUS_SENSOR_BATTERY
-    return mavlink.MAVLink_sys_status_message(
+    return _SYS_STATUS(
         present, present, health & present, _i(s.load_pct * 10, 0, 1000),
         _i(s.battery_voltage_v * 1000, 0, UINT16_MAX - 1, UINT16_MAX), _i(s.battery_current_a * 100, -1, INT16_MAX, -1),
         max(-1, min(100, int(s.battery_remaining_pct))), 0, 0,
@@ -177,14 +183,14 @@ def battery_status(s: VehicleSnapshot):
     cells = [UINT16_MAX] * 10
     if math.isfinite(s.battery_voltage_v):
         cells[0] = _i(s.battery_voltage_v * 1000, 0, UINT16_MAX - 1)
-    return mavlink.MAVLink_battery_status_message(
+    return _BATTERY_STATUS(
         0, S.MAV_BATTERY_FUNCTION_ALL, S.MAV_BATTERY_TYPE_LIPO, INT16_MAX, cells,
         _i(s.battery_current_a * 100, -1, INT16_MAX, -1), -1, -1, max(-1, min(100, int(s.battery_remaining_pct))),
         0, S.MAV_BATTERY_CHARGE_STATE_OK, [0, 0, 0, 0], 0, 0)
 
 
 def extended_sys_state(s: VehicleSnapshot):
-    return mavlink.MAVLink_extended_sys_state_message(S.MAV_VTOL_STATE_UNDEFINED, s.landed_state)
+    return _EXTENDED_SYS_STATE(S.MAV_VTOL_STATE_UNDEFINED, s.landed_state)
 
 
 def home_position(s: VehicleSnapshot):
@@ -192,7 +198,7 @@ def home_position(s: VehicleSnapshot):
     if s.home_lat_deg is None or s.home_lon_deg is None:
         return None
     alt = s.home_alt_amsl_m if s.home_alt_amsl_m is not None else 0.0
-    return mavlink.MAVLink_home_position_message(_e7(s.home_lat_deg), _e7(s.home_lon_deg), _i(alt * 1000, -2**31, 2**31 - 1),
+    return _HOME_POSITION(_e7(s.home_lat_deg), _e7(s.home_lon_deg), _i(alt * 1000, -2**31, 2**31 - 1),
                                                  0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, s.t_us)
 
 

@@ -155,3 +155,33 @@ def test_gains_from_params():
     ins = InertialNav(g)
     _, ps, vs = _fly(ins, 20.0, v0=(1.0, 1.0), latency_s=0.1)
     assert math.dist(ins.pos_ne, ps[-1]) < 0.02 and math.dist(ins.vel_ne, vs[-1]) < 0.01
+
+
+class _EagerRing(InertialNav):
+    """The ring as it was kept before corrections were applied on read: every correction made to every
+    entry at once, when the fix arrives."""
+
+    def correct(self, t_us, pos_ne, vel_ne=None):
+        used = super().correct(t_us, pos_ne, vel_ne)
+        self.hist = type(self.hist)(self._corrected(j) for j in range(len(self.hist)))
+        self._pending.clear()
+        return used
+
+
+@pytest.mark.parametrize("latency_s, gps_every", [(0.2, 24), (0.05, 7), (0.4, 11)])
+def test_corrections_applied_on_read_equal_every_entry_corrected_at_once(latency_s, gps_every):
+    # noisy sensors, fixes at an uneven rate and a glitch: the same state, bit for bit, at every sample
+    lazy, eager = (cls(InsGains(tc_pos_s=2.0, tc_vel_s=0.6, latency_s=latency_s, glitch_m=8.0))
+                   for cls in (InertialNav, _EagerRing))
+    runs = [(ins, np.random.default_rng(3)) for ins in (lazy, eager)]
+    for k in range(RATE * 20):
+        t = k * DT_US
+        for ins, rng in runs:
+            if k % gps_every == 0 or k % 97 == 0:
+                jump = 20.0 if k >= RATE * 9 else 0.0     # the receiver jumps 20 m
+                ins.correct(t, (1.0 + jump + rng.standard_normal(), rng.standard_normal()),
+                            (0.1 * rng.standard_normal(), 0.0))
+            ins.propagate(t, tuple(HOVER_F + 0.3 * rng.standard_normal(3)), LEVEL_Q)
+        assert (lazy.p, lazy.v, lazy.b, lazy.residual) == (eager.p, eager.v, eager.b, eager.residual)
+    assert lazy.glitches == eager.glitches >= 1 and lazy.resets == eager.resets == 1 + lazy.glitches
+    assert len(lazy._pending) <= len(lazy.hist) // gps_every + 2     # kept only while an entry needs it

@@ -56,7 +56,8 @@ def test_every_stream_sent_more_than_once_a_second_is_fast():
                                            "LOCAL_POSITION_NED", "VFR_HUD", "SERVO_OUTPUT_RAW", "SCALED_IMU",
                                            "NAMED_VALUE_FLOAT"}
     for build in (T.attitude, T.attitude_quaternion, T.global_position_int, T.local_position_ned, T.vfr_hud,
-                  T.servo_output_raw, T.scaled_imu, T.gps_raw_int, T.scaled_pressure):
+                  T.servo_output_raw, T.scaled_imu, T.gps_raw_int, T.scaled_pressure, T.heartbeat, T.sys_status,
+                  T.battery_status, T.extended_sys_state, T.home_position):
         m = build(SNAP)
         assert type(m)._pack is fast_pack._pack and isinstance(m, type(m).__mro__[1])
 
