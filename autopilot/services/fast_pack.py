@@ -9,8 +9,9 @@ re-frames it for the other links.  :func:`fast` gives a message class whose
 of the payload cut to at least one, CRC-16/MCRF4XX over header and payload
 plus CRC_EXTRA) and leaves the message as pymavlink would (``_payload``,
 ``_header``, ``_msgbuf``, ``_crc``: the router's re-framing and the tlog read
-them).  A signing link or a MAVLink 1 pack goes to pymavlink unchanged.  The
-bytes are pymavlink's (tests/services/test_svc_fast_pack.py).
+them).  Its ``__init__`` stores the fields only (pymavlink's also makes a header and
+an empty buffer for every message), unless the message has a text field.  A signing link or a MAVLink 1 pack goes to
+pymavlink unchanged.  The bytes are pymavlink's (tests/services/test_svc_fast_pack.py).
 """
 from __future__ import annotations
 
@@ -36,13 +37,32 @@ def _pack(self, mav, crc_extra: int, payload: bytes, force_mavlink1: bool = Fals
     return data
 
 
+def _init(cls: type):
+    """An ``__init__`` that stores the (numeric) fields only: what pymavlink's sets besides them (a header, an empty
+    buffer, the field names...) is the same for every new message of ``cls``, so it lives on the class until
+    the first pack (which gives the message its own header, payload, buffer and CRC, as pymavlink's does)."""
+    names = cls.fieldnames
+    src = f"def __init__(self, {', '.join(names)}):\n" + "".join(f"    self.{n} = {n}\n" for n in names)
+    scope: dict = {}
+    exec(src, scope)                     # noqa: S102 - field names from the dialect, as dataclasses do
+    return scope["__init__"]
+
+
 _FAST: dict[type, type] = {}
 
 
 def fast(cls: type) -> type:
-    """``cls`` (a pymavlink message class) with the fast ``_pack``: a subclass, so ``isinstance`` still holds."""
+    """``cls`` (a pymavlink message class) with the fast ``_pack`` and ``__init__``: a subclass, so
+    ``isinstance`` still holds."""
     sub = _FAST.get(cls)
     if sub is None:
-        sub = _FAST[cls] = type(cls.__name__, (cls,), {"_pack": _pack, "__doc__": cls.__doc__,
-                                                       "__module__": cls.__module__})
+        ns = {"_pack": _pack, "__doc__": cls.__doc__, "__module__": cls.__module__}
+        if "char" not in cls.fieldtypes:     # (pymavlink keeps a char field twice: raw bytes and text)
+            ns.update({"__init__": _init(cls),
+                       # MAVLink_message.__init__'s instance state of a new message, shared until the first pack
+                       "_header": _Header(cls.id), "_payload": None, "_msgbuf": b"", "_crc": None,
+                       "_fieldnames": cls.fieldnames, "_type": cls.msgname, "_signed": False, "_link_id": None,
+                       "_instances": None, "_instance_field": cls.instance_field,
+                       "_instance_offset": cls.instance_offset})
+        sub = _FAST[cls] = type(cls.__name__, (cls,), ns)
     return sub

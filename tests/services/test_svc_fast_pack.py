@@ -79,6 +79,28 @@ def test_bytes_and_message_state_equal_pymavlink(cls, fast):
         assert m.get_type() == cls.msgname
 
 
+def fresh(msg) -> tuple:
+    """What a message shows before it is packed."""
+    h = msg.get_header()
+    return (msg.get_type(), msg.get_msgId(), (h.msgId, h.mlen, h.seq, h.srcSystem, h.srcComponent,
+            h.incompat_flags, h.compat_flags), msg.get_payload(), msg.get_crc(), bytes(msg.get_msgbuf()),
+            msg.get_fieldnames(), msg.to_dict(), msg._signed, msg._link_id, msg._instances, msg._instance_field,
+            msg._instance_offset)
+
+
+@pytest.mark.parametrize("cls,fast", HOT, ids=[c.msgname for c, _ in HOT])
+def test_a_new_message_looks_like_pymavlink_s_and_keeps_its_own_state_once_packed(cls, fast):
+    rng = random.Random(cls.id + 1)
+    args = fields(cls, rng, zero_tail=False)
+    first, second = fast(*args), fast(*args)
+    assert fresh(first) == fresh(cls(*args))
+    ref = cls(*args)
+    ref.pack(new_codec(7, 1))
+    first.pack(new_codec(7, 1))
+    assert state(first) == state(ref)
+    assert fresh(second) == fresh(cls(*args))        # packing one message changed nothing another one shows
+
+
 @pytest.mark.parametrize("cls,fast", HOT[:3], ids=[c.msgname for c, _ in HOT[:3]])
 def test_all_zero_payload_keeps_one_byte_like_pymavlink(cls, fast):
     args = [value(random.Random(0), t, n, True) for t, n in types(cls)]
