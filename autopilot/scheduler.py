@@ -28,6 +28,7 @@ Usage::
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable, Iterable, Mapping
 
@@ -92,6 +93,7 @@ class Scheduler:
         self.stats = {t.name: TaskStats() for t in self.tasks}
         self.last_tick: int | None = None
         self.stale = 0
+        self._in_step = False       # every deadline is the next multiple of its period after last_tick
 
     @property
     def stats(self) -> dict[str, TaskStats]:
@@ -103,6 +105,11 @@ class Scheduler:
         self._stats = stats
         # per task, in priority order: (name, every n ticks, its stats), so that due() reads no dict but _next
         self._plan = tuple((t.name, self._every[t.name], stats[t.name]) for t in self.tasks)
+        # in step, the tasks due at tick k are those whose period divides k: one row per k mod the
+        # periods' least common multiple, (names, plan entries)
+        period = math.lcm(*self._every.values()) if self._every else 1
+        rows = [tuple(e for e in self._plan if k % e[1] == 0) for k in range(period)]
+        self._rows = tuple((tuple(e[0] for e in row), row) for row in rows)
 
     def tick_index(self, t_us: int) -> int:
         """Sample index of sensor time ``t_us`` (inverse of ``link.hil.sample_time_us``)."""
@@ -116,6 +123,15 @@ class Scheduler:
     def due(self, t_us: int) -> list[str]:
         """Names of the tasks to run for the sample at ``t_us``, in priority order."""
         k = (int(t_us) * self.base_rate_hz + 500_000) // 1_000_000     # tick_index, inline (every sample)
+        if self._in_step and k == self.last_tick + 1:
+            # the next sample, nothing slipped: the deadlines at k are the multiples of their period
+            self.last_tick = k
+            names, row = self._rows[k % len(self._rows)]
+            nexts = self._next
+            for name, n, st in row:
+                st.runs += 1
+                nexts[name] = k + n
+            return list(names)
         if self.last_tick is not None and k <= self.last_tick:
             self.stale += 1
             return []
@@ -132,6 +148,7 @@ class Scheduler:
                 out.append(name)
                 nxt = (k // n + 1) * n
             nexts[name] = nxt
+        self._in_step = True
         return out
 
     def record(self, name: str, elapsed_us: float) -> bool:

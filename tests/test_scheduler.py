@@ -1,5 +1,6 @@
 """The rate table driven by sensor time: counts, deadlines from the tick index, slips, overruns."""
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from autopilot.scheduler import DEFAULT_RATE_TABLE, Scheduler, Task, rate_table
 from link.hil import sample_time_us
@@ -90,3 +91,33 @@ def test_rate_table_from_parameters():
     assert [t.rate_hz for t in rate_table(4, 12)] == [t.rate_hz for t in DEFAULT_RATE_TABLE]
     with pytest.raises(ValueError):
         Scheduler(rate_table(pos_hz=7))
+
+
+class _NoStep(Scheduler):
+    """The general path only: every sample worked out from the deadlines, as before the in-step rows."""
+
+    _in_step = property(lambda self: False, lambda self, v: None)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["next", "gap", "repeat", "back"]), st.integers(1, 40)), max_size=60),
+       st.sampled_from([(4, 12), (2, 6), (10, 40)]))
+def test_in_step_rows_give_what_the_deadlines_give(steps, rates):
+    # runs of consecutive samples, gaps (slips), repeats and steps back (stale), in any order; and a new rate
+    # table half-way with the counts carried on, as Vehicle._rates_changed does
+    fast, slow = Scheduler(), _NoStep()
+    k = 0
+    for i, (kind, n) in enumerate(steps):
+        if i == len(steps) // 2:
+            for old, cls in ((fast, Scheduler), (slow, _NoStep)):
+                new = cls(rate_table(*rates))
+                new.stats, new.stale, new.last_tick = old.stats, old.stale, old.last_tick
+                if old is fast:
+                    fast = new
+                else:
+                    slow = new
+        for _ in range(n if kind == "next" else 1):
+            k = k + 1 if kind == "next" else k + n if kind == "gap" else k if kind == "repeat" else max(1, k - n)
+            t = sample_time_us(k, 120)
+            assert fast.due(t) == slow.due(t)
+        assert fast.summary() == slow.summary() and fast.stale == slow.stale
