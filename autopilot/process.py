@@ -178,9 +178,10 @@ class Autopilot:
                     self._first_sample_wall, self._first_sample_us = now_wall, t_us
                 reply(vehicle.on_sensor(m, perf_counter))
                 if vehicle.report_due:          # the scheduler's telemetry task (at most 60 Hz)
-                    # the snapshot only when a stream is due (building it costs more than the tick)
-                    snap = self.edge.snapshot() if t_us >= services.streams.next_due_us() else None
-                    self.send(services.tick(t_us, snap, transfer_us=wall_us(now_wall)), now_wall)
+                    # a snapshot only when a stream is due (building it costs more than the tick)
+                    snap, light = self.edge.tick_snapshot(services.streams, t_us)
+                    self.send(services.tick(t_us, snap, transfer_us=wall_us(now_wall), attitude_only=light),
+                              now_wall)
                 if vehicle.has_events():
                     self.flush_vehicle_events(now_wall)
                 if exit_after is not None and t_us >= exit_after * 1e6:

@@ -20,9 +20,19 @@ def _pwm(x: float) -> int:
     return int(round(1500 + 500 * max(-1.0, min(1.0, x))))
 
 
+def _attitude(e) -> dict:
+    roll, pitch, yaw = e.euler_rad
+    return {"roll_rad": roll, "pitch_rad": pitch, "yaw_rad": yaw, "q_xyzw": e.quat, "rates_b_rad_s": e.rates_b_rad_s}
+
+
 class Reporter:
     def __init__(self, vehicle):
         self.v = vehicle
+
+    def attitude_fields(self) -> dict:
+        """The flown attitude's part of :meth:`fields` ({} without an estimate)."""
+        e = self.v.flown_attitude()
+        return {} if e is None else _attitude(e)
 
     def _geodetic_of(self, n_m: float, e_m: float) -> tuple[float, float]:
         """lat/lon of a local NED point (pymap3d, linearised per 100 m cube: link.geo.LocalGeodetic)."""
@@ -56,9 +66,7 @@ class Reporter:
               "sched_slips": sum(t.slips for t in sched), "sched_overruns": sum(t.overruns for t in sched),
               "core_faults": v.faults, "sim_state": v.truth, "sim_state_t_us": v.truth_t_us}
         if e is not None:
-            roll, pitch, yaw = e.euler_rad
-            kw["roll_rad"], kw["pitch_rad"], kw["yaw_rad"] = roll, pitch, yaw
-            kw["q_xyzw"], kw["rates_b_rad_s"] = e.quat, e.rates_b_rad_s
+            kw.update(_attitude(e))
         if s is not None:
             kw["accel_b_m_s2"], kw["gyro_b_rad_s"], kw["mag_b_gauss"] = s.accel_b_m_s2, s.gyro_b_rad_s, s.mag_b_gauss
             kw["abs_pressure_hpa"], kw["diff_pressure_hpa"] = s.abs_pressure_hpa, s.diff_pressure_hpa

@@ -150,6 +150,8 @@ def instrument_autopilot(st: Stages, pre: str = "", codec_class: bool = True) ->
     try:
         from autopilot.services.vehicle_edge import VehicleEdge
         st.wrap(VehicleEdge, "snapshot", pre + "services+telemetry")
+        if hasattr(VehicleEdge, "attitude_snapshot"):
+            st.wrap(VehicleEdge, "attitude_snapshot", pre + "services+telemetry")
     except ImportError:                     # before the vehicle's edge (7ae2d25)
         st.wrap(vehicle_report.Reporting, "snapshot", pre + "services+telemetry")
     st.wrap(router.GroundServices, "tick", pre + "services+telemetry")
@@ -255,8 +257,13 @@ def floor(sim_s: float = 60.0, seed: int = 1, stages: bool = True) -> dict:
                     tick = v.report_due if hasattr(v, "report_due") else s.t_us >= next_tick
                     if tick:                         # as autopilot.process does
                         next_tick = s.t_us + tick_us
-                        due = getattr(svc.streams, "next_due_us", lambda: 0)()
-                        for o in svc.tick(s.t_us, port.snapshot() if s.t_us >= due else None):
+                        if hasattr(port, "tick_snapshot"):
+                            snap, light = port.tick_snapshot(svc.streams, s.t_us)
+                            out = svc.tick(s.t_us, snap, attitude_only=light)
+                        else:                        # an older tree
+                            due = getattr(svc.streams, "next_due_us", lambda: 0)()
+                            out = svc.tick(s.t_us, port.snapshot() if s.t_us >= due else None)
+                        for o in out:
                             svc.encode(o)
                 elif kind == "HIL_GPS":
                     v.on_gps(m)

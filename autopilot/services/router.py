@@ -225,7 +225,7 @@ class GroundServices:
 
     # -- periodic ------------------------------------------------------------------------------------
     def tick(self, t_us: int, snapshot: VehicleSnapshot | None = None,
-             transfer_us: int | None = None) -> list[Outgoing]:
+             transfer_us: int | None = None, attitude_only: bool = False) -> list[Outgoing]:
         """Streams due now, mission retries and timeouts, PARAM_VALUE for vehicle-made changes, queued events.
 
         ``t_us`` (simulated time) paces the streams.  Mission transfers time out
@@ -233,11 +233,17 @@ class GroundServices:
         microseconds, the same one as to :meth:`receive`, if a ground station at
         a high speed-up must not see the vehicle give up in a few wall
         milliseconds); otherwise on ``t_us``.
+
+        ``attitude_only``: ``snapshot`` holds the time and the attitude only
+        (VehicleEdge.attitude_snapshot, when no stream but
+        :data:`telemetry.ATTITUDE_ONLY` is due: ``streams.next_due_us(True)``);
+        it builds those streams and is not kept as :attr:`snapshot`.
         """
         self._packed.clear()          # messages are built afresh from here on
-        if snapshot is not None:
+        if snapshot is not None and not attitude_only:
             self.snapshot = snapshot
         s = self.snapshot
+        att = snapshot if attitude_only and snapshot is not None else s
         if self.commands.guided and modes.decode(s.custom_mode) not in modes.GUIDED_FAMILY:
             self.commands.guided = False         # the vehicle left GUIDED by itself (failsafe, landing, ...)
         res = self.mission.tick(t_us if transfer_us is None else transfer_us)
@@ -254,7 +260,7 @@ class GroundServices:
             for msg_id in ids:
                 msgs = cache.get(msg_id)
                 if msgs is None:
-                    msgs = cache[msg_id] = self._build_stream(msg_id, s)
+                    msgs = cache[msg_id] = self._build_stream(msg_id, att if msg_id in telemetry.ATTITUDE_ONLY else s)
                 for m in msgs:
                     add(Outgoing(link_id, m))
         for msg_id in HELD_BEAT:

@@ -285,6 +285,11 @@ BUILDERS: dict[int, Callable] = {
 }
 """msg id -> builder(snapshot) (MISSION_CURRENT and NAMED_VALUE_FLOAT are built by the router)."""
 
+ATTITUDE_ONLY = frozenset({30, 31})
+"""The streams whose builders read the snapshot's ``t_us``, attitude and rates only (ATTITUDE,
+ATTITUDE_QUATERNION, the 12 Hz ones): at a tick when nothing else is due, a snapshot of those fields
+is enough (VehicleEdge.attitude_snapshot, GroundServices.tick ``attitude_only``)."""
+
 
 def _interval_us(hz: float) -> int:
     return 0 if hz <= 0 else max(1, int(round(1e6 / hz)))
@@ -312,7 +317,8 @@ class StreamScheduler:
         if default_hz:
             self.default_hz.update(default_hz)
         self.links: dict[Hashable, _LinkStreams] = {}
-        self._next_due: int | None = None        # earliest deadline on any link (None = work it out)
+        # (earliest deadline on any link, the earliest of the streams not in ATTITUDE_ONLY); None = work it out
+        self._next_due: tuple[float, float] | None = None
 
     def add_link(self, link_id: Hashable) -> None:
         if link_id not in self.links:
@@ -323,22 +329,24 @@ class StreamScheduler:
         self.links.pop(link_id, None)
         self._next_due = None
 
-    def next_due_us(self) -> float:
-        """The earliest time any stream is due on any link (-inf: now; inf: nothing is streamed).
+    def next_due_us(self, beyond_attitude: bool = False) -> float:
+        """The earliest time any stream is due on any link (-inf: now; inf: nothing is streamed);
+        ``beyond_attitude``: any stream not in :data:`ATTITUDE_ONLY`.
 
-        ``due(t_us)`` returns nothing before it, so a caller can skip building a snapshot.
+        ``due(t_us)`` returns nothing before it, so a caller can skip building a snapshot (or build
+        only the attitude before the second one).
         """
         if self._next_due is None:
-            nxt = math.inf
+            nxt = full = math.inf
             for ls in self.links.values():
                 for msg_id, iv in ls.interval_us.items():
                     if iv > 0:
-                        n = ls.next_us.get(msg_id)
-                        if n is None:
-                            return -math.inf
+                        n = ls.next_us.get(msg_id, -math.inf)     # never sent: due now
                         nxt = min(nxt, n)
-            self._next_due = nxt
-        return self._next_due
+                        if msg_id not in ATTITUDE_ONLY:
+                            full = min(full, n)
+            self._next_due = (nxt, full)
+        return self._next_due[beyond_attitude]
 
     def set_default(self, msg_id: int, hz: float) -> None:
         """A new default rate (from a parameter): applied to every link still at the old default."""
@@ -394,7 +402,7 @@ class StreamScheduler:
         out: dict[Hashable, list[int]] = {}
         if t_us < self.next_due_us():
             return out
-        soonest = math.inf                # every stream has its next deadline after this: next_due_us()
+        soonest = full = math.inf         # every stream has its next deadline after this: next_due_us()
         for link_id, ls in self.links.items():
             msgs = []
             next_us = ls.next_us
@@ -410,7 +418,9 @@ class StreamScheduler:
                         nxt = next_us[msg_id] = nxt + iv
                 if nxt < soonest:
                     soonest = nxt
+                if nxt < full and msg_id not in ATTITUDE_ONLY:
+                    full = nxt
             if msgs:
                 out[link_id] = msgs
-        self._next_due = soonest
+        self._next_due = (soonest, full)
         return out

@@ -153,6 +153,22 @@ class VehicleEdge:
                                mission_state=mavlink.MISSION_STATE_COMPLETE if kw.pop("mission_complete") else None,
                                **kw)
 
+    def attitude_snapshot(self) -> VehicleSnapshot:
+        """The time and the attitude only, every other field at its default: what the streams of
+        ``telemetry.ATTITUDE_ONLY`` read, at a tick when nothing else is due (GroundServices.tick
+        ``attitude_only``; the full snapshot costs several times more, and those ticks are most of them)."""
+        v = self.vehicle
+        return VehicleSnapshot(t_us=v.t_us, **v.report.attitude_fields())
+
+    def tick_snapshot(self, streams, t_us: int) -> tuple[VehicleSnapshot | None, bool]:
+        """``(snapshot, attitude_only)`` for ``GroundServices.tick`` at ``t_us`` (``streams``: its
+        StreamScheduler): none while no stream is due, the attitude only while nothing else is."""
+        if t_us < streams.next_due_us():
+            return None, False
+        if t_us < streams.next_due_us(beyond_attitude=True):
+            return self.attitude_snapshot(), True
+        return self.snapshot(), False
+
     def drain_events(self, services) -> list:
         """The vehicle's STATUSTEXTs, mission progress and finished commands as the services' messages
         (``services``: the GroundServices); the vehicle's queues are emptied."""

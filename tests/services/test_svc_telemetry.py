@@ -169,3 +169,49 @@ def test_no_position_before_the_first_fix(gs):
     assert all(m.fix_type < 2 for m in gps)
     after = Counter(o.msg.get_type() for t in range(10_010_000, 13_000_000, 10_000) for o in gs.tick(t, SNAP))
     assert after["GLOBAL_POSITION_INT"] > 0 and after["LOCAL_POSITION_NED"] > 0 and after["HOME_POSITION"] > 0
+
+
+def test_the_next_deadline_beyond_the_attitude_streams(gs):
+    gs.add_link("gcs")
+    s = gs.streams
+    assert s.next_due_us() == s.next_due_us(beyond_attitude=True) == -math.inf       # nothing sent yet
+    gs.tick(0, SNAP)
+    assert (s.next_due_us(), s.next_due_us(beyond_attitude=True)) == (83_333, 250_000)   # 12 Hz, then 4 Hz
+    for t in (83_333, 166_666):                                                    # ATTITUDE* only
+        assert {o.msg.get_type() for o in gs.tick(t, SNAP)} == {"ATTITUDE", "ATTITUDE_QUATERNION"}
+        assert s.next_due_us(beyond_attitude=True) == 250_000
+    s.set_interval("gcs", M.MAVLINK_MSG_ID_VFR_HUD, 50_000)                        # a faster stream moves it
+    assert s.next_due_us(beyond_attitude=True) == -math.inf
+    gs.tick(200_000, SNAP)
+    assert s.next_due_us(beyond_attitude=True) == 250_000 and s.next_due_us() == 249_999
+
+
+def test_an_attitude_only_tick_streams_the_same_bytes_and_keeps_the_full_snapshot(tmp_path, defs):
+    # two services on the same ticks: one always given the whole snapshot, one only the attitude when
+    # nothing else is due (VehicleEdge.tick_snapshot's rule); every frame the same, and the kept snapshot
+    # is the last whole one
+    from autopilot.services.params import ParamStore
+    from autopilot.services.router import GroundServices
+    from conftest import FakeVehicle
+    full, light = (GroundServices(FakeVehicle(), system_id=1, work_dir=tmp_path / n,
+                                  params=ParamStore.in_work_dir(tmp_path / n, defs)) for n in ("full", "light"))
+    for g in (full, light):
+        g.add_link("gcs")
+    n_light, kept = 0, light.snapshot
+    for k in range(180):                                                  # 3 s of 60 Hz ticks
+        t = k * 16_667
+        snap = dataclasses.replace(SNAP, t_us=t, roll_rad=0.001 * k,
+                                   q_xyzw=(0.0, 0.0, math.sin(k / 99), math.cos(k / 99)))
+        if t < light.streams.next_due_us():
+            part, att = None, False
+        elif t < light.streams.next_due_us(beyond_attitude=True):
+            part, att, n_light = VehicleSnapshot(t_us=t, roll_rad=snap.roll_rad, pitch_rad=snap.pitch_rad,
+                                                 yaw_rad=snap.yaw_rad, q_xyzw=snap.q_xyzw,
+                                                 rates_b_rad_s=snap.rates_b_rad_s), True, n_light + 1
+        else:
+            part, att, kept = snap, False, snap
+        a = [full.encode(o) for o in full.tick(t, snap if part is not None else None)]
+        b = [light.encode(o) for o in light.tick(t, part, attitude_only=att)]
+        assert a == b
+        assert light.snapshot is kept                                     # never the attitude-only one
+    assert n_light == 24                                                  # 8 of the 12 attitude ticks a second

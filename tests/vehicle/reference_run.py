@@ -63,8 +63,8 @@ def run(sim_s: int = SIM_S) -> dict:
                     replies.append(rx.actuators(v.on_sensor(m, None)))     # no timer: no overrun counts
                     digest.update(replies[-1])
                     if v.report_due:                                       # as autopilot.process does
-                        snap = edge.snapshot() if m.t_us >= svc.streams.next_due_us() else None
-                        for o in svc.tick(m.t_us, snap):
+                        snap, light = edge.tick_snapshot(svc.streams, m.t_us)
+                        for o in svc.tick(m.t_us, snap, attitude_only=light):
                             digest.update(svc.encode(o))
                     if v.has_events():
                         for o in edge.drain_events(svc):
