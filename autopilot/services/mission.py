@@ -43,6 +43,7 @@ from link.mavlink import mavlink
 
 from . import persist, validate
 from .base import ALL, WARNING, Peer, statustext, statustexts
+from .fast_pack import fast
 from .mission_items import (DO_JUMP, FRAME_MISSION, FRAME_NORMALISE, HERE_ALLOWED, POSITION_COMMANDS,
                             SUPPORTED_COMMANDS, MissionItem)
 
@@ -54,6 +55,8 @@ R = mavlink  # MAV_MISSION_* result codes live on the dialect module
 
 # MISSION_STATE (MISSION_CURRENT.mission_state)
 STATE_NO_MISSION, STATE_NOT_STARTED, STATE_ACTIVE, STATE_PAUSED, STATE_COMPLETE = 1, 2, 3, 4, 5
+
+_MISSION_CURRENT = fast(mavlink.MAVLink_mission_current_message)     # streamed at 1 Hz
 
 
 @dataclass
@@ -245,7 +248,7 @@ class MissionService:
     def current_msg(self, mission_state: int | None = None, in_mission_mode: bool = False):
         if mission_state is None:
             mission_state = STATE_NO_MISSION if not self.items else STATE_NOT_STARTED
-        return mavlink.MAVLink_mission_current_message(self.current, len(self.items), mission_state,
+        return _MISSION_CURRENT(self.current, len(self.items), mission_state,
                                                        int(in_mission_mode))
 
     def item_reached(self, seq: int) -> list:

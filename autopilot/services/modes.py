@@ -21,6 +21,8 @@ from enum import IntEnum
 
 from link.mavlink import mavlink
 
+from .fast_pack import fast
+
 MAIN_MANUAL, MAIN_ALTCTL, MAIN_POSCTL, MAIN_AUTO, MAIN_ACRO, MAIN_OFFBOARD, MAIN_STABILIZED = 1, 2, 3, 4, 5, 6, 7
 SUB_AUTO_TAKEOFF, SUB_AUTO_LOITER, SUB_AUTO_MISSION, SUB_AUTO_RTL, SUB_AUTO_LAND = 2, 3, 4, 5, 6
 
@@ -178,11 +180,14 @@ def available_modes_msgs(index: int = 0) -> list:
     return out
 
 
+_CURRENT_MODE = fast(mavlink.MAVLink_current_mode_message)      # streamed at 1 Hz
+
+
 def current_mode_msg(mode: int, intended: int | None = None):
     """CURRENT_MODE for the active custom_mode (and the one asked for, if it differs)."""
     m = decode(mode)
     std = INFO[m].standard_mode if m is not None else mavlink.MAV_STANDARD_MODE_NON_STANDARD
-    return mavlink.MAVLink_current_mode_message(std, int(mode), int(mode if intended is None else intended))
+    return _CURRENT_MODE(std, int(mode), int(mode if intended is None else intended))
 
 
 def available_modes_monitor_msg(seq: int = 0):

@@ -59,6 +59,7 @@ _BATTERY_STATUS = fast(mavlink.MAVLink_battery_status_message)
 _EXTENDED_SYS_STATE = fast(mavlink.MAVLink_extended_sys_state_message)
 _HOME_POSITION = fast(mavlink.MAVLink_home_position_message)
 SYSTEM_TIME = fast(mavlink.MAVLink_system_time_message)
+_SIM_STATE = fast(mavlink.MAVLink_sim_state_message)
 
 
 # -- builders ---------------------------------------------------------------------------------
@@ -235,8 +236,9 @@ def available_modes_monitor(s: VehicleSnapshot):
 
 
 def sim_state(s: VehicleSnapshot):
+    """The plant's truth as it came: SimState's fields (link.hil_codec) packed by fast_pack, or the message."""
     m = s.sim_state
-    return m.message() if type(m) is SimState else m
+    return _SIM_STATE(*m.fields) if type(m) is SimState else m
 
 
 # -- the stream table -----------------------------------------------------------------------------

@@ -126,7 +126,7 @@ def test_sim_state_as_the_fast_codec_read_it_streams_as_the_message():
     fields = tuple(0.5 * i for i in range(21)) + (347251000, -866453000)
     lazy = SimState(fields)
     m = T.sim_state(dataclasses.replace(SNAP, sim_state=lazy))
-    assert type(m) is M.MAVLink_sim_state_message and m is lazy.message()
+    assert isinstance(m, M.MAVLink_sim_state_message) and m.to_dict() == lazy.message().to_dict()
     want = M.MAVLink_sim_state_message(*fields)
     assert m.pack(new_codec(1, 1)) == want.pack(new_codec(1, 1))
 
