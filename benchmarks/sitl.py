@@ -6,6 +6,10 @@
    speed = (LONG - SHORT) / (wall(LONG) - wall(SHORT)).  Median of ``--runs``
    pairs.  The links are the default ones (two UDP ground-station links and a
    TCP server) on free ports, so that nothing collides with a running SITL.
+   The helicopter stays on the ground, disarmed (nobody arms it); with
+   ``--flying`` a client on the first link takes it off to 10 m as soon as it
+   may (about 20 simulated s), then goes quiet, so the pairs' difference is
+   hover time (set ``--short`` past the take-off, e.g. 60).
 2. **Stages**: the same two processes with stage timers
    (benchmarks/sitl_stages.py): CPU microseconds per 120 Hz sample for decode,
    estimator, INS, control, services and telemetry, encode, and I/O (the rest
@@ -20,7 +24,7 @@ shared machine compare trees in the same run (``--tree DIR`` runs another
 checkout's code with this script's harness).
 
     python benchmarks/sitl.py [--short 20] [--long 400] [--runs 3] [--stage-s 40] [--floor-s 60]
-                              [--baseline TREE] [--repeats 2]
+                              [--baseline TREE] [--repeats 2] [--flying] [--skip-whole]
 
 The long run is 400 simulated s so that the start-up's jitter (about 0.1 s of
 wall time) moves a pair's figure by a few per cent, not by 15 % as at 80 s.
@@ -54,9 +58,9 @@ def load() -> str:
     return "load %.2f %.2f %.2f" % os.getloadavg()
 
 
-def links() -> list[str]:
-    """The default links (gcs + api UDP out, a TCP server) on free ports."""
-    return ["--no-default-links", "--gcs", f"udpout:127.0.0.1:{free_udp_port()}",
+def links(gcs_port: int | None = None) -> list[str]:
+    """The default links (gcs + api UDP out, a TCP server) on free ports (the gcs one ``gcs_port`` if given)."""
+    return ["--no-default-links", "--gcs", f"udpout:127.0.0.1:{gcs_port or free_udp_port()}",
             "--gcs", f"udpout:127.0.0.1:{free_udp_port()}", "--tcp", str(free_udp_port())]
 
 
@@ -64,22 +68,46 @@ def env(tree: Path) -> dict:
     return dict(os.environ, PYTHONPATH=str(tree), PYTHONUNBUFFERED="1")
 
 
-def sitl_wall(tree: Path, sim_s: float) -> float:
-    """Wall seconds of one ``minirotor sitl --exit-after sim_s`` run, start-up included."""
+def take_off(port: int) -> None:
+    """As a ground station on the vehicle's first link: GCS failsafe off (this client goes quiet), arm as soon
+    as the vehicle may, take off to 10 m and wait until it is there; then close (nothing reads the streams)."""
+    from gcs_tools.vehicle import Vehicle
+    v = Vehicle.connect(f"udpin:127.0.0.1:{port}", timeout_s=30.0)
+    try:
+        v.param_set("FS_GCS_ACT", 0)
+        v.wait_armable(timeout_sim_s=120.0, timeout_wall_s=60.0)
+        v.arm(timeout_wall_s=30.0)
+        v.takeoff(10.0)
+        v.wait_altitude(10.0, tol_m=2.0, timeout_sim_s=60.0, timeout_wall_s=60.0)
+    finally:
+        v.close()
+
+
+def sitl_wall(tree: Path, sim_s: float, flying: bool = False) -> float:
+    """Wall seconds of one ``minirotor sitl --exit-after sim_s`` run, start-up included; ``flying``: armed and
+    hovering at 10 m from about 20 simulated s on (:func:`take_off`), else on the ground, disarmed."""
+    gcs = free_udp_port()
     with tempfile.TemporaryDirectory() as wd:
         cmd = [sys.executable, "-m", "link.cli", "sitl", "--speedup", "0", "--exit-after", str(sim_s), *WORLD,
-               "--plant-port", str(free_udp_port()), *links(), "--workdir", wd, "--quiet"]
+               "--plant-port", str(free_udp_port()), *links(gcs), "--workdir", wd, "--quiet"]
         t0 = time.monotonic()
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=sim_s * 5 + 120, cwd=tree, env=env(tree))
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tree,
+                                env=env(tree))
+        try:
+            if flying:
+                take_off(gcs)
+            out, err = proc.communicate(timeout=sim_s * 5 + 120)
+        finally:
+            end_processes([proc])
         wall = time.monotonic() - t0
-    if "run complete" not in out.stdout:
-        raise RuntimeError(f"sitl run failed:\n{out.stdout}\n{out.stderr}")
+    if "run complete" not in out:
+        raise RuntimeError(f"sitl run failed:\n{out}\n{err}")
     return wall
 
 
-def pair(tree: Path, short: float, long: float, label: str) -> float | None:
+def pair(tree: Path, short: float, long: float, label: str, flying: bool = False) -> float | None:
     """One pair of runs: the speed from the difference of their wall times (None if the load changed)."""
-    ws, wl = sitl_wall(tree, short), sitl_wall(tree, long)
+    ws, wl = sitl_wall(tree, short, flying), sitl_wall(tree, long, flying)
     if wl <= ws:             # the load changed between the two runs: no figure from this pair
         print(f"  {label}: {short:g} s in {ws:.2f} s, {long:g} s in {wl:.2f} s -> no figure "
               f"(the longer run was not slower; {load()})", flush=True)
@@ -162,18 +190,23 @@ def main() -> int:
                    help="another checkout measured in the same run, interleaved: before/after per stage")
     p.add_argument("--repeats", type=int, default=2, help="stage and floor runs per tree (the least CPU is kept)")
     p.add_argument("--skip-whole", action="store_true")
+    p.add_argument("--flying", action="store_true",
+                   help="the whole-SITL pairs with the helicopter armed and hovering at 10 m (a client takes it off, "
+                        "then goes quiet) instead of on the ground; --short must leave time for the take-off")
     a = p.parse_args()
     tree = a.tree.resolve()
     trees = [tree] + ([a.baseline.resolve()] if a.baseline else [])
     print(f"minirotor SITL benchmark, code from {tree}"
           + (f", baseline {trees[1]}" if a.baseline else "") + f"; {os.cpu_count()} CPUs, {load()}", flush=True)
     if not a.skip_whole:
-        print("1. whole SITL, timed from outside (two --exit-after lengths, start-up cancels):", flush=True)
+        print("1. whole SITL, timed from outside (two --exit-after lengths, start-up cancels), "
+              + ("flying (armed, hovering at 10 m from about 20 s on):" if a.flying else "on the ground, disarmed:"),
+              flush=True)
         speeds: dict = {t: [] for t in trees}
         for i in range(a.runs):         # interleaved pair by pair: both trees see the same hour of the machine
             for t in trees:
                 name = "" if not a.baseline else "baseline " if t != tree else "this tree "
-                speeds[t].append(pair(t, a.short, a.long, f"{name}pair {i + 1}"))
+                speeds[t].append(pair(t, a.short, a.long, f"{name}pair {i + 1}", a.flying))
         for t in trees:
             got = [x for x in speeds[t] if x is not None]
             med = f"x{statistics.median(got):.1f}" if got else "no figure"
