@@ -245,13 +245,12 @@ class InertialNav:
         h = self.hist
         t, p, v, keep_us = self.t_us, self.p, self.v, self._keep_us
         h.append((t, p[0], p[1], v[0], v[1]))
-        if len(h) > 2 and t - h[0][0] > keep_us:
-            while len(h) > 2 and t - h[0][0] > keep_us:
-                h.popleft()
-                self._first += 1
-            pend = self._pending
-            while pend and pend[0][0] <= self._first:      # it applies to no entry left in the ring
-                del pend[0]
+        while len(h) > 2 and t - h[0][0] > keep_us:
+            h.popleft()
+            self._first += 1
+        pend = self._pending
+        while pend and pend[0][0] <= self._first:          # it applies to no entry left in the ring
+            del pend[0]
 
     # ------------------------------------------------------------------ correction
     def reset(self, t_us: int, pos_ne, vel_ne=None) -> None:

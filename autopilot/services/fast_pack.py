@@ -9,9 +9,10 @@ re-frames it for the other links.  :func:`fast` gives a message class whose
 of the payload cut to at least one, CRC-16/MCRF4XX over header and payload
 plus CRC_EXTRA) and leaves the message as pymavlink would (``_payload``,
 ``_header``, ``_msgbuf``, ``_crc``: the router's re-framing and the tlog read
-them).  Its ``__init__`` stores the fields only (pymavlink's also makes a header and
-an empty buffer for every message), unless the message has a text field.  A signing link or a MAVLink 1 pack goes to
-pymavlink unchanged.  The bytes are pymavlink's (tests/services/test_svc_fast_pack.py).
+them).  Its ``__init__`` stores the fields only (pymavlink's also makes a
+header and an empty buffer for every message), unless the message has a text
+field.  A signing link or a MAVLink 1 pack goes to pymavlink unchanged.  The
+bytes are pymavlink's (tests/services/test_svc_fast_pack.py).
 """
 from __future__ import annotations
 
@@ -38,9 +39,10 @@ def _pack(self, mav, crc_extra: int, payload: bytes, force_mavlink1: bool = Fals
 
 
 def _init(cls: type):
-    """An ``__init__`` that stores the (numeric) fields only: what pymavlink's sets besides them (a header, an empty
-    buffer, the field names...) is the same for every new message of ``cls``, so it lives on the class until
-    the first pack (which gives the message its own header, payload, buffer and CRC, as pymavlink's does)."""
+    """An ``__init__`` that stores the (numeric) fields only: what pymavlink's sets besides them (a header,
+    an empty buffer, the field names...) is the same for every new message of ``cls``, so it lives on the
+    class until the first pack (which gives the message its own header, payload, buffer and CRC, as
+    pymavlink's does)."""
     names = cls.fieldnames
     src = f"def __init__(self, {', '.join(names)}):\n" + "".join(f"    self.{n} = {n}\n" for n in names)
     scope: dict = {}

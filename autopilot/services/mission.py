@@ -248,8 +248,7 @@ class MissionService:
     def current_msg(self, mission_state: int | None = None, in_mission_mode: bool = False):
         if mission_state is None:
             mission_state = STATE_NO_MISSION if not self.items else STATE_NOT_STARTED
-        return _MISSION_CURRENT(self.current, len(self.items), mission_state,
-                                                       int(in_mission_mode))
+        return _MISSION_CURRENT(self.current, len(self.items), mission_state, int(in_mission_mode))
 
     def item_reached(self, seq: int) -> list:
         """MISSION_ITEM_REACHED for every link (MAVSDK calls a mission finished on the last one)."""

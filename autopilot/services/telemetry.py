@@ -73,8 +73,8 @@ def heartbeat(s: VehicleSnapshot):
     status = s.system_status
     if s.armed and status == S.MAV_STATE_STANDBY:
         status = S.MAV_STATE_ACTIVE
-    return _HEARTBEAT(S.MAV_TYPE_HELICOPTER, S.MAV_AUTOPILOT_GENERIC, base,
-                                             int(s.custom_mode) & 0xFFFFFFFF, status, 3)
+    return _HEARTBEAT(S.MAV_TYPE_HELICOPTER, S.MAV_AUTOPILOT_GENERIC, base, int(s.custom_mode) & 0xFFFFFFFF,
+                      status, 3)
 
 
 SENSORS_PRESENT = (S.MAV_SYS_STATUS_SENSOR_3D_GYRO | S.MAV_SYS_STATUS_SENSOR_3D_ACCEL
@@ -200,7 +200,7 @@ def home_position(s: VehicleSnapshot):
         return None
     alt = s.home_alt_amsl_m if s.home_alt_amsl_m is not None else 0.0
     return _HOME_POSITION(_e7(s.home_lat_deg), _e7(s.home_lon_deg), _i(alt * 1000, -2**31, 2**31 - 1),
-                                                 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, s.t_us)
+                          0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, s.t_us)
 
 
 def servo_output_raw(s: VehicleSnapshot):
