@@ -9,7 +9,7 @@
    The helicopter stays on the ground, disarmed (nobody arms it); with
    ``--flying`` a client on the first link takes it off to 10 m as soon as it
    may (about 20 simulated s), then goes quiet, so the pairs' difference is
-   hover time (set ``--short`` past the take-off, e.g. 60).
+   hover time (``--short`` is then 60 s).
 2. **Stages**: the same two processes with stage timers
    (benchmarks/sitl_stages.py): CPU microseconds per 120 Hz sample for decode,
    estimator, INS, control, services and telemetry, encode, and I/O (the rest
@@ -23,7 +23,7 @@ The machine's load (``os.getloadavg``) is printed with every figure: on a
 shared machine compare trees in the same run (``--tree DIR`` runs another
 checkout's code with this script's harness).
 
-    python benchmarks/sitl.py [--short 20] [--long 400] [--runs 3] [--stage-s 40] [--floor-s 60]
+    python benchmarks/sitl.py [--short 20|60] [--long 400] [--runs 3] [--stage-s 40] [--floor-s 60]
                               [--baseline TREE] [--repeats 2] [--flying] [--skip-whole]
 
 The long run is 400 simulated s so that the start-up's jitter (about 0.1 s of
@@ -180,7 +180,7 @@ def before_after(name: str, mine: dict, base: dict) -> None:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--short", type=float, default=20.0)
+    p.add_argument("--short", type=float, default=None, help="simulated s of the short run (20; 60 with --flying)")
     p.add_argument("--long", type=float, default=400.0)
     p.add_argument("--runs", type=int, default=3)
     p.add_argument("--stage-s", type=float, default=40.0, help="simulated seconds of the stage-timer run")
@@ -192,8 +192,10 @@ def main() -> int:
     p.add_argument("--skip-whole", action="store_true")
     p.add_argument("--flying", action="store_true",
                    help="the whole-SITL pairs with the helicopter armed and hovering at 10 m (a client takes it off, "
-                        "then goes quiet) instead of on the ground; --short must leave time for the take-off")
+                        "then goes quiet) instead of on the ground")
     a = p.parse_args()
+    if a.short is None:
+        a.short = 60.0 if a.flying else 20.0       # the take-off is over by about 20 simulated s
     tree = a.tree.resolve()
     trees = [tree] + ([a.baseline.resolve()] if a.baseline else [])
     print(f"minirotor SITL benchmark, code from {tree}"
