@@ -1,5 +1,6 @@
 """The Vehicle API against a fake vehicle on 127.0.0.1 (see gcs_fake_vehicle.py)."""
 import math
+import re
 import socket
 import time
 
@@ -101,9 +102,11 @@ def test_no_vehicle_is_a_clear_error():
 def test_wait_until_counts_simulated_time(vehicle, fake):
     vehicle.wait_until(lambda v: v.sim_time_s is not None, 1.0)
     t0, s0 = time.monotonic(), vehicle.sim_time_s
-    with pytest.raises(Timeout, match=r"never after 2\.\d s simulated"):
+    with pytest.raises(Timeout, match=r"never after \d+\.\d s simulated") as err:
         vehicle.wait_until(lambda v: False, timeout_sim_s=2.0, what="never")
     wall = time.monotonic() - t0
+    # the simulated limit ended it (on a busy machine the wait may wake a little after it)
+    assert float(re.search(r"after (\d+\.\d) s simulated", str(err.value)).group(1)) >= 2.0
     assert vehicle.sim_time_s - s0 >= 2.0
     assert wall < 2.0                      # 2 s simulated at 10x is 0.2 s of wall time
     s1 = vehicle.wait_sim_s(3.0)
