@@ -274,7 +274,10 @@ class FlightController:
         inputs = PosFilterInputs((float(pos_ned_m[0]), float(pos_ned_m[1])), tgt, vel,
                                  hold_integral=s.saturated, mag_max_m=mag_max)
         pos, out = position_filter_step(s.pos, inputs, g.pos, dt)
-        self.state = dataclasses.replace(s, pos=pos, pos_out=out, t4_us=int(t_us), climb_meas_m_s=climb)
+        # every field named (dataclasses.replace costs twice as much); the 12 Hz run keeps the others
+        self.state = ControllerState(pos=pos, pos_out=out, att=s.att, alt=s.alt, hdg=s.hdg, thr=s.thr,
+                                     alt_ref_m=s.alt_ref_m, psi_ref_rad=s.psi_ref_rad, t4_us=int(t_us),
+                                     t12_us=s.t12_us, saturated=s.saturated, climb_meas_m_s=climb)
         return out
 
     # ------------------------------------------------------------------ 12 Hz
@@ -383,9 +386,10 @@ class FlightController:
         d_tail = g.tail_trim + g.tail_col_ff * (u_col - g.alt.col_hover) + hdg["opt_tail"]
         tail = servo_out(d_tail, t4, n4, x4, r4)
 
-        self.state = dataclasses.replace(s, att=att_state, alt=alt_state, hdg=hdg_state, thr=thr_state,
-                                         alt_ref_m=alt_ref, psi_ref_rad=psi_ref, t12_us=int(t_us),
-                                         saturated=sat)
+        # as in run_4hz: the fields the 4 Hz run owns kept
+        self.state = ControllerState(pos=s.pos, pos_out=s.pos_out, att=att_state, alt=alt_state, hdg=hdg_state,
+                                     thr=thr_state, alt_ref_m=alt_ref, psi_ref_rad=psi_ref, t4_us=s.t4_us,
+                                     t12_us=int(t_us), saturated=sat, climb_meas_m_s=s.climb_meas_m_s)
         po = s.pos_out
         tel: dict[str, float] = {}
         tel.update({k: float(v) for k, v in des.items()})

@@ -10,8 +10,7 @@ of the payload cut to at least one, CRC-16/MCRF4XX over header and payload
 plus CRC_EXTRA) and leaves the message as pymavlink would (``_payload``,
 ``_header``, ``_msgbuf``, ``_crc``: the router's re-framing and the tlog read
 them).  Its ``__init__`` stores the fields only (pymavlink's also makes a
-header and an empty buffer for every message), unless the message has a text
-field.  A signing link or a MAVLink 1 pack goes to pymavlink unchanged.  The
+header and an empty buffer for every message).  A signing link or a MAVLink 1 pack goes to pymavlink unchanged.  The
 bytes are pymavlink's (tests/services/test_svc_fast_pack.py).
 """
 from __future__ import annotations
@@ -39,12 +38,15 @@ def _pack(self, mav, crc_extra: int, payload: bytes, force_mavlink1: bool = Fals
 
 
 def _init(cls: type):
-    """An ``__init__`` that stores the (numeric) fields only: what pymavlink's sets besides them (a header,
-    an empty buffer, the field names...) is the same for every new message of ``cls``, so it lives on the
-    class until the first pack (which gives the message its own header, payload, buffer and CRC, as
-    pymavlink's does)."""
+    """An ``__init__`` that stores the fields only: what pymavlink's sets besides them (a header, an empty
+    buffer, the field names...) is the same for every new message of ``cls``, so it lives on the class
+    until the first pack (which gives the message its own header, payload, buffer and CRC, as pymavlink's
+    does).  A text field is kept twice, as pymavlink keeps it: the bytes (packed) and the text (shown)."""
     names = cls.fieldnames
-    src = f"def __init__(self, {', '.join(names)}):\n" + "".join(f"    self.{n} = {n}\n" for n in names)
+    src = f"def __init__(self, {', '.join(names)}):\n"
+    for n, t in zip(names, cls.fieldtypes):
+        src += f"    self.{n} = {n}\n" if t != "char" else \
+            f"    self._{n}_raw = {n}\n    self.{n} = {n}.split(b'\\x00', 1)[0].decode('ascii', errors='replace')\n"
     scope: dict = {}
     exec(src, scope)                     # noqa: S102 - field names from the dialect, as dataclasses do
     return scope["__init__"]
@@ -58,13 +60,10 @@ def fast(cls: type) -> type:
     ``isinstance`` still holds."""
     sub = _FAST.get(cls)
     if sub is None:
-        ns = {"_pack": _pack, "__doc__": cls.__doc__, "__module__": cls.__module__}
-        if "char" not in cls.fieldtypes:     # (pymavlink keeps a char field twice: raw bytes and text)
-            ns.update({"__init__": _init(cls),
-                       # MAVLink_message.__init__'s instance state of a new message, shared until the first pack
-                       "_header": _Header(cls.id), "_payload": None, "_msgbuf": b"", "_crc": None,
-                       "_fieldnames": cls.fieldnames, "_type": cls.msgname, "_signed": False, "_link_id": None,
-                       "_instances": None, "_instance_field": cls.instance_field,
-                       "_instance_offset": cls.instance_offset})
+        ns = {"_pack": _pack, "__init__": _init(cls), "__doc__": cls.__doc__, "__module__": cls.__module__,
+              # MAVLink_message.__init__'s instance state of a new message, shared until the first pack
+              "_header": _Header(cls.id), "_payload": None, "_msgbuf": b"", "_crc": None,
+              "_fieldnames": cls.fieldnames, "_type": cls.msgname, "_signed": False, "_link_id": None,
+              "_instances": None, "_instance_field": cls.instance_field, "_instance_offset": cls.instance_offset}
         sub = _FAST[cls] = type(cls.__name__, (cls,), ns)
     return sub

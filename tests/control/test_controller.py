@@ -187,3 +187,23 @@ def test_attitude_mode_sticks_are_relative_to_the_roll_trim():
     out = run(fc, 1, Setpoint.stabilized(0.05, -0.02, 0.0, 0.2), t0=DT_US)
     assert out.telemetry["phi_true"] == pytest.approx(P.defaults()["ROLL_TRIM"] + 0.05)
     assert out.telemetry["theta_true"] == pytest.approx(-0.02)
+
+
+def test_each_run_changes_only_its_own_state_fields():
+    """run_4hz owns the position filter's fields, the flying run_12hz the attitude, altitude, heading and
+    throttle ones: each keeps every field of the other's (the state is rebuilt field by field)."""
+    from dataclasses import fields
+    fc = FlightController(airborne=True)
+    run(fc, 3, Setpoint.hover(5.0, -3.0, 12.0, 0.5))
+    fc.run_4hz(4 * DT_US, (1.0, 2.0, -10.0), (0.5, -0.2, -0.1), Setpoint.hover(5.0, -3.0, 12.0, 0.5))
+    owned_4hz = {"pos", "pos_out", "t4_us", "climb_meas_m_s"}
+    names = {f.name for f in fields(fc.state)}
+    for step, owned in ((lambda: fc.run_4hz(8 * DT_US, (1.5, 2.5, -10.5), (0.4, -0.3, -0.2),
+                                            Setpoint.hover(6.0, -2.0, 13.0, 0.4)), owned_4hz),
+                        (lambda: run(fc, 1, Setpoint.hover(6.0, -2.0, 13.0, 0.4), t0=9 * DT_US),
+                         names - owned_4hz)):
+        before = fc.state
+        step()
+        after = fc.state
+        changed = {n for n in names if getattr(after, n) != getattr(before, n)}
+        assert changed and changed <= owned, changed - owned

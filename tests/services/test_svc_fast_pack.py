@@ -84,8 +84,8 @@ def fresh(msg) -> tuple:
     h = msg.get_header()
     return (msg.get_type(), msg.get_msgId(), (h.msgId, h.mlen, h.seq, h.srcSystem, h.srcComponent,
             h.incompat_flags, h.compat_flags), msg.get_payload(), msg.get_crc(), bytes(msg.get_msgbuf()),
-            msg.get_fieldnames(), msg.to_dict(), msg._signed, msg._link_id, msg._instances, msg._instance_field,
-            msg._instance_offset)
+            msg.get_fieldnames(), msg.to_dict(), [getattr(msg, f"_{f}_raw", None) for f in msg.get_fieldnames()],
+            msg._signed, msg._link_id, msg._instances, msg._instance_field, msg._instance_offset)
 
 
 @pytest.mark.parametrize("cls,fast", HOT, ids=[c.msgname for c, _ in HOT])
