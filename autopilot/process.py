@@ -126,10 +126,9 @@ class Autopilot:
 
     # ---- sending -------------------------------------------------------------------------------
 
-    def send(self, outgoing, now_wall: float) -> None:
-        """Queue frames on their links; :meth:`flush` sends them after this loop iteration."""
-        if not outgoing:
-            return
+    def send(self, outgoing, now_wall: float, streams: dict | None = None) -> None:
+        """Queue frames on their links; :meth:`flush` sends them after this loop iteration.  ``streams``: a
+        tick's streams (GroundServices.tick_streams), queued after ``outgoing``."""
         logged, frames = set(), []
         links, encode = self.links, self.services.encode
         for o in outgoing:
@@ -140,6 +139,15 @@ class Autopilot:
                 if id(msg) not in logged:        # one record per message, however many links it went to
                     logged.add(id(msg))
                     frames.append(msg.get_msgbuf())
+        if streams:
+            streams = {link_id: msgs for link_id, msgs in streams.items() if link_id in links}
+            for link_id, data in self.services.encode_streams(streams).items():
+                links[link_id].send_all(data, now_wall)
+            for msgs in streams.values():
+                for msg in msgs:
+                    if id(msg) not in logged:
+                        logged.add(id(msg))
+                        frames.append(msg.get_msgbuf())
         if frames:
             self.tlog.write_all(wall_us_epoch(), frames)      # one record time for what this call sends
 
@@ -177,11 +185,11 @@ class Autopilot:
                 if self._first_sample_wall is None:
                     self._first_sample_wall, self._first_sample_us = now_wall, t_us
                 reply(vehicle.on_sensor(m, perf_counter))
-                if vehicle.report_due:          # the scheduler's telemetry task (at most 60 Hz)
+                if vehicle.report_due and not services.idle(t_us):    # the telemetry task (at most 60 Hz)
                     # a snapshot only when a stream is due (building it costs more than the tick)
                     snap, light = self.edge.tick_snapshot(services.streams, t_us)
-                    self.send(services.tick(t_us, snap, transfer_us=wall_us(now_wall), attitude_only=light),
-                              now_wall)
+                    out, streams = services.tick_streams(t_us, snap, wall_us(now_wall), light)
+                    self.send(out, now_wall, streams)
                 if vehicle.has_events():
                     self.flush_vehicle_events(now_wall)
                 if exit_after is not None and t_us >= exit_after * 1e6:

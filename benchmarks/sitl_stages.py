@@ -157,6 +157,9 @@ def instrument_autopilot(st: Stages, pre: str = "", codec_class: bool = True) ->
     st.wrap(router.GroundServices, "tick", pre + "services+telemetry")
     st.wrap(router.GroundServices, "handle", pre + "services+telemetry")
     st.wrap(router.GroundServices, "encode", pre + "encode")
+    if hasattr(router.GroundServices, "tick_streams"):      # the process's path (newer trees)
+        st.wrap(router.GroundServices, "tick_streams", pre + "services+telemetry")
+        st.wrap(router.GroundServices, "encode_streams", pre + "encode")
     if hasattr(process.Autopilot, "flush_vehicle_events"):
         st.wrap(process.Autopilot, "flush_vehicle_events", pre + "services+telemetry")
     del mavlink
@@ -255,9 +258,15 @@ def floor(sim_s: float = 60.0, seed: int = 1, stages: bool = True) -> dict:
                     cmd = v.on_sensor(s, time.perf_counter)
                     pipeline.append(rx.actuators(cmd))
                     tick = v.report_due if hasattr(v, "report_due") else s.t_us >= next_tick
+                    if tick and hasattr(svc, "idle"):
+                        tick = not svc.idle(s.t_us)
                     if tick:                         # as autopilot.process does
                         next_tick = s.t_us + tick_us
-                        if hasattr(port, "tick_snapshot"):
+                        if hasattr(svc, "tick_streams"):
+                            snap, light = port.tick_snapshot(svc.streams, s.t_us)
+                            out, streams = svc.tick_streams(s.t_us, snap, attitude_only=light)
+                            svc.encode_streams(streams)
+                        elif hasattr(port, "tick_snapshot"):
                             snap, light = port.tick_snapshot(svc.streams, s.t_us)
                             out = svc.tick(s.t_us, snap, attitude_only=light)
                         else:                        # an older tree

@@ -138,6 +138,9 @@ class _MemoryGcsLink:
     def send(self, data: bytes, addr=None, now_wall: float = 0.0) -> None:
         self.outbox.append(data)
 
+    def send_all(self, frames: list[bytes], now_wall: float = 0.0) -> None:
+        self.outbox += frames
+
     def flush(self) -> None:
         if self.outbox:
             self.conn.deliver(self.outbox)

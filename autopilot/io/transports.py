@@ -90,6 +90,23 @@ class Link:
         else:
             frames.append(data)
 
+    def send_all(self, frames: list[bytes], now_wall: float = 0.0) -> None:
+        """:meth:`send` of each of ``frames`` to the link's listeners (a tick's streams), in one go."""
+        if self.stream:
+            targets = (None,)
+        elif self.peers:
+            targets = self.targets(now_wall)
+        elif self.default_peer is not None:
+            targets = (self.default_peer,)
+        else:
+            return
+        for target in targets:
+            queued = self.outbox.get(target)
+            if queued is None:
+                self.outbox[target] = list(frames)
+            else:
+                queued += frames
+
     def flush(self) -> None:
         """Send the queued frames, several to a datagram (at most MAX_DATAGRAM bytes, whole frames); on a
         TCP link (a byte stream, no datagram to fill) all of them in one write."""

@@ -146,6 +146,11 @@ class MiscService:
         self._last_text_us[t] = t_us
         return [(peer, m) for m in statustexts(f"refused {refusal.text}", WARNING)]
 
+    @property
+    def idle(self) -> bool:
+        """Nothing for :meth:`tick` to time out (RcSticks.idle)."""
+        return self.rc.idle
+
     def tick(self, t_us: int) -> list:
         """The override's timeout and the RC failsafe (see :mod:`autopilot.services.sticks`)."""
         if self.rc.last_us is None:           # no stick input ever: nothing to time out (every tick, 60 Hz)

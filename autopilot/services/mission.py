@@ -193,6 +193,11 @@ class MissionService:
     def busy(self) -> bool:
         return self._upload is not None
 
+    @property
+    def idle(self) -> bool:
+        """No transfer for :meth:`tick` to retry or time out."""
+        return self._upload is None and not self._downloads
+
     # -- persistence -----------------------------------------------------------------
     def save(self) -> None:
         if self.path is not None:

@@ -169,17 +169,27 @@ class GroundServices:
         once; the other links get it re-framed (link.hil_codec.reframe: new
         header and CRC, the same payload).
         """
-        link = self.links[out.link_id]
-        link.stats.sent += 1
-        codec, msg = link.codec, out.msg
-        data = reframe(msg, codec) if self._packed.get(id(msg)) is msg else None
-        if data is None:
-            data = msg.pack(codec)
-            if len(self._packed) > 256:
-                self._packed.clear()
-            self._packed[id(msg)] = msg
-        codec.seq = (codec.seq + 1) & 0xFF
-        return data
+        return self._frames(out.link_id, (out.msg,))[0]
+
+    def encode_streams(self, streams: dict[Hashable, list]) -> dict[Hashable, list[bytes]]:
+        """:meth:`encode` of each message of :meth:`tick_streams`' streams, link by link, in order: the
+        same frames, without an Outgoing each (a hundred a second a link)."""
+        return {link_id: self._frames(link_id, msgs) for link_id, msgs in streams.items()}
+
+    def _frames(self, link_id: Hashable, msgs) -> list[bytes]:
+        link = self.links[link_id]
+        link.stats.sent += len(msgs)
+        codec, packed, out = link.codec, self._packed, []
+        for msg in msgs:
+            data = reframe(msg, codec) if packed.get(id(msg)) is msg else None
+            if data is None:
+                data = msg.pack(codec)
+                if len(packed) > 256:
+                    packed.clear()
+                packed[id(msg)] = msg
+            codec.seq = (codec.seq + 1) & 0xFF
+            out.append(data)
+        return out
 
     # -- messages in ------------------------------------------------------------------------------
     def handle(self, msg, link_id: Hashable, t_us: int, addr=None, transfer_us: int | None = None) -> list[Outgoing]:
@@ -224,6 +234,14 @@ class GroundServices:
         return out
 
     # -- periodic ------------------------------------------------------------------------------------
+    def idle(self, t_us: int) -> bool:
+        """Nothing for :meth:`tick` to do at ``t_us``: no stream due, nothing queued, no mission transfer or
+        stick input to time out, no GUIDED flag to clear.  (The telemetry task runs at up to 60 Hz, for the
+        fastest stream a ground station may ask for; at the default rates most of its ticks are idle.)"""
+        guided_left = self.commands.guided and modes.decode(self.snapshot.custom_mode) not in modes.GUIDED_FAMILY
+        return (t_us < self.streams.next_due_us() and not self._pending_out and not self._pending_params
+                and self.mission.idle and self.misc.idle and not guided_left)
+
     def tick(self, t_us: int, snapshot: VehicleSnapshot | None = None,
              transfer_us: int | None = None, attitude_only: bool = False) -> list[Outgoing]:
         """Streams due now, mission retries and timeouts, PARAM_VALUE for vehicle-made changes, queued events.
@@ -239,6 +257,14 @@ class GroundServices:
         :data:`telemetry.ATTITUDE_ONLY` is due: ``streams.next_due_us(True)``);
         it builds those streams and is not kept as :attr:`snapshot`.
         """
+        out, streams = self.tick_streams(t_us, snapshot, transfer_us, attitude_only)
+        new = tuple.__new__
+        return out + [new(Outgoing, (link_id, m, None)) for link_id, msgs in streams.items() for m in msgs]
+
+    def tick_streams(self, t_us: int, snapshot: VehicleSnapshot | None = None, transfer_us: int | None = None,
+                     attitude_only: bool = False) -> tuple[list[Outgoing], dict[Hashable, list]]:
+        """:meth:`tick` with the streams apart: ``(outgoing, {link_id: [message, ...]})``, the streams' messages
+        in the order :meth:`tick` gives them after ``outgoing``, for :meth:`encode_streams`."""
         self._packed.clear()          # messages are built afresh from here on
         if snapshot is not None and not attitude_only:
             self.snapshot = snapshot
@@ -253,20 +279,19 @@ class GroundServices:
         self._pending_params = []
         res += self._pending_out
         self._pending_out = []
-        out = self._route(res)
         cache: dict[int, list] = {}
-        add = out.append
+        streams: dict[Hashable, list] = {}
         for link_id, ids in self.streams.due(t_us).items():
+            msgs = streams[link_id] = []
             for msg_id in ids:
-                msgs = cache.get(msg_id)
-                if msgs is None:
-                    msgs = cache[msg_id] = self._build_stream(msg_id, att if msg_id in telemetry.ATTITUDE_ONLY else s)
-                for m in msgs:
-                    add(Outgoing(link_id, m))
+                built = cache.get(msg_id)
+                if built is None:
+                    built = cache[msg_id] = self._build_stream(msg_id, att if msg_id in telemetry.ATTITUDE_ONLY else s)
+                msgs += built
         for msg_id in HELD_BEAT:
             if msg_id in cache:
                 self._last_beat[msg_id] = cache[msg_id]
-        return out
+        return self._route(res), streams
 
     def held_heartbeat(self) -> list[Outgoing]:
         """While a script holds time: the last streamed HEARTBEAT and SYS_STATUS again, unchanged.

@@ -89,6 +89,11 @@ class RcSticks:
         self.failsafe_done = False
         return self.last
 
+    @property
+    def idle(self) -> bool:
+        """Nothing for :meth:`tick` to do until the next override: none yet, or the last one's failsafe done."""
+        return self.last_us is None or self.failsafe_done
+
     def tick(self, t_us: int, mode_name: str | None, armed: bool, in_air: bool) -> Action:
         """Call every services tick: the live sticks again (fresh time), or the lapse, or the failsafe."""
         if self.last_us is None:

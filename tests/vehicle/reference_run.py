@@ -62,7 +62,7 @@ def run(sim_s: int = SIM_S) -> dict:
                 if kind == HIL_SENSOR:
                     replies.append(rx.actuators(v.on_sensor(m, None)))     # no timer: no overrun counts
                     digest.update(replies[-1])
-                    if v.report_due:                                       # as autopilot.process does
+                    if v.report_due and not svc.idle(m.t_us):              # as autopilot.process does
                         snap, light = edge.tick_snapshot(svc.streams, m.t_us)
                         for o in svc.tick(m.t_us, snap, attitude_only=light):
                             digest.update(svc.encode(o))
