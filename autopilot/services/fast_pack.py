@@ -10,8 +10,9 @@ of the payload cut to at least one, CRC-16/MCRF4XX over header and payload
 plus CRC_EXTRA) and leaves the message as pymavlink would (``_payload``,
 ``_header``, ``_msgbuf``, ``_crc``: the router's re-framing and the tlog read
 them).  Its ``__init__`` stores the fields only (pymavlink's also makes a
-header and an empty buffer for every message).  A signing link or a MAVLink 1 pack goes to pymavlink unchanged.  The
-bytes are pymavlink's (tests/services/test_svc_fast_pack.py).
+header and an empty buffer for every message).  A signing link or a MAVLink 1
+pack goes to pymavlink unchanged.  The bytes are pymavlink's
+(tests/services/test_svc_fast_pack.py).
 """
 from __future__ import annotations
 
