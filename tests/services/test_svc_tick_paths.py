@@ -107,8 +107,12 @@ def test_idle_is_false_while_anything_waits(tmp_path):
     assert g.idle(1)
     g.params.set(next(iter(g.params.values())), 2.0)              # a PARAM_VALUE to send
     assert not g.idle(1)
-    g.tick(2, snap(0))
+    g.tick(2, dataclasses.replace(snap(0), custom_mode=int(Mode.AUTO_MISSION)))
     assert g.idle(3)
+    g.commands.guided = True                                      # GUIDED, but the vehicle flies a mission:
+    assert not g.idle(3)                                          # the next tick clears the flag
+    g.tick(3)
+    assert not g.commands.guided and g.idle(3)
     count = M.MAVLink_mission_count_message(1, 1, 2, M.MAV_MISSION_TYPE_MISSION)
     g.receive("gcs", count.pack(M.MAVLink(None, 255, 190)), 4)     # an upload: its request is re-sent
     assert not g.idle(5)
