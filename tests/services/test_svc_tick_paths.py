@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from autopilot.services.base import ALL, statustext
 from autopilot.services.modes import Mode
 from autopilot.services.params import ParamStore
 from autopilot.services.router import GroundServices
@@ -107,6 +108,10 @@ def test_idle_is_false_while_anything_waits(tmp_path):
     assert g.idle(1)
     g.params.set(next(iter(g.params.values())), 2.0)              # a PARAM_VALUE to send
     assert not g.idle(1)
+    g.tick(1, snap(0))
+    assert g.idle(2)
+    g.queue([(ALL, statustext("queued for the next tick"))])      # a message queued for every link
+    assert not g.idle(2)
     g.tick(2, dataclasses.replace(snap(0), custom_mode=int(Mode.AUTO_MISSION)))
     assert g.idle(3)
     g.commands.guided = True                                      # GUIDED, but the vehicle flies a mission:
