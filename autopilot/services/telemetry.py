@@ -287,7 +287,7 @@ BUILDERS: dict[int, Callable] = {
 }
 """msg id -> builder(snapshot) (MISSION_CURRENT and NAMED_VALUE_FLOAT are built by the router)."""
 
-ATTITUDE_ONLY = frozenset({30, 31})
+ATTITUDE_ONLY = frozenset({mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION})
 """The streams whose builders read the snapshot's ``t_us``, attitude and rates only (ATTITUDE,
 ATTITUDE_QUATERNION, the 12 Hz ones): at a tick when nothing else is due, a snapshot of those fields
 is enough (VehicleEdge.attitude_snapshot, GroundServices.tick ``attitude_only``)."""
